@@ -1,0 +1,34 @@
+# One library; each stage is a folder (geo ins dynamics filter render vision update sim io).
+# Sources are collected per folder so a new file in a stage needs no edit here.
+set(PRENAV_STAGES geo io ins dynamics filter render vision update sim)
+set(PRENAV_SOURCES "")
+foreach(stage IN LISTS PRENAV_STAGES)
+  file(GLOB stage_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${stage}/*.cpp)
+  list(APPEND PRENAV_SOURCES ${stage_sources})
+endforeach()
+
+add_library(prenav ${PRENAV_SOURCES})
+add_library(prenav::prenav ALIAS prenav)
+target_include_directories(prenav PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(prenav
+  PUBLIC Eigen3::Eigen yaml-cpp ${OpenCV_LIBS}
+  PRIVATE $<BUILD_INTERFACE:prenav_warnings> fmt::fmt spdlog::spdlog assimp::assimp PkgConfig::EPOXY PkgConfig::EGL)
+target_compile_definitions(prenav PRIVATE
+  PRENAV_SHADER_BUILD_DIR="${PRENAV_SHADER_BUILD_DIR}"
+  PRENAV_SHADER_INSTALL_DIR="${PRENAV_SHADER_INSTALL_DIR}")
+set_target_properties(prenav PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+
+# Build-tree copy of the shaders, refreshed whenever one changes.
+file(GLOB PRENAV_SHADERS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/shaders/*)
+set(shader_copies "")
+foreach(shader IN LISTS PRENAV_SHADERS)
+  get_filename_component(name ${shader} NAME)
+  add_custom_command(OUTPUT ${PRENAV_SHADER_BUILD_DIR}/${name}
+    COMMAND ${CMAKE_COMMAND} -E copy_if_different ${shader} ${PRENAV_SHADER_BUILD_DIR}/${name}
+    DEPENDS ${shader})
+  list(APPEND shader_copies ${PRENAV_SHADER_BUILD_DIR}/${name})
+endforeach()
+add_custom_target(prenav_shaders ALL DEPENDS ${shader_copies})
+add_dependencies(prenav prenav_shaders)

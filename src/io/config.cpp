@@ -1,0 +1,290 @@
+#include <prenav/io/config.hpp>
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace prenav::io {
+
+namespace {
+
+std::string locate(const std::string& file, int line, const std::string& key) {
+  return key.empty() ? fmt::format("{}:{}", file, line) : fmt::format("{}:{}: {}", file, line, key);
+}
+
+}  // namespace
+
+ConfigError::ConfigError(std::string file, int line, std::string key, const std::string& what)
+    : std::runtime_error(fmt::format("{}: {}", locate(file, line, key), what)),
+      file_(std::move(file)),
+      line_(line),
+      key_(std::move(key)) {}
+
+ConfigNode::ConfigNode(std::string file, std::string path, const YAML::Node& node)
+    : file_(std::move(file)),
+      path_(std::move(path)),
+      node_(std::make_unique<YAML::Node>(node)),
+      used_(std::make_shared<std::set<std::string>>()) {}
+
+ConfigNode::ConfigNode(const ConfigNode& other)
+    : file_(other.file_),
+      path_(other.path_),
+      node_(std::make_unique<YAML::Node>(*other.node_)),
+      used_(other.used_) {}
+
+ConfigNode& ConfigNode::operator=(const ConfigNode& other) {
+  if (this != &other) {
+    file_ = other.file_;
+    path_ = other.path_;
+    node_ = std::make_unique<YAML::Node>(*other.node_);
+    used_ = other.used_;
+  }
+  return *this;
+}
+
+ConfigNode::~ConfigNode() = default;
+
+ConfigNode ConfigNode::load_string(const std::string& text, const std::string& name) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(name, e.mark.line + 1, "", fmt::format("YAML syntax error: {}", e.msg));
+  }
+  if (root.IsNull()) {
+    root = YAML::Node(YAML::NodeType::Map);
+  }
+  if (!root.IsMap()) {
+    throw ConfigError(name, root.Mark().line + 1, "", "the top level must be a mapping of keys");
+  }
+  return ConfigNode(name, "", root);
+}
+
+ConfigNode ConfigNode::load_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) {
+    throw ConfigError(path, 0, "", "cannot open the file");
+  }
+  std::stringstream text;
+  text << in.rdbuf();
+  return load_string(text.str(), path);
+}
+
+int ConfigNode::line() const { return node_->Mark().line + 1; }
+
+std::string ConfigNode::key_path(const std::string& key) const {
+  return path_.empty() ? key : path_ + "." + key;
+}
+
+int ConfigNode::line_of(const std::string& key) const {
+  // yaml-cpp marks values; the key's own line is the value's line for block mappings with
+  // scalar values and the line after it for nested blocks, so search the keys directly.
+  for (const auto& kv : *node_) {
+    if (kv.first.as<std::string>() == key) {
+      return kv.first.Mark().line + 1;
+    }
+  }
+  return line();
+}
+
+bool ConfigNode::has(const std::string& key) const {
+  for (const auto& kv : *node_) {
+    if (kv.first.IsScalar() && kv.first.as<std::string>() == key) {
+      return true;
+    }
+  }
+  return false;
+}
+
+std::vector<std::string> ConfigNode::keys() const {
+  std::vector<std::string> out;
+  for (const auto& kv : *node_) {
+    out.push_back(kv.first.as<std::string>());
+  }
+  return out;
+}
+
+void ConfigNode::fail(const std::string& key, const std::string& message) const {
+  throw ConfigError(file_, key.empty() ? line() : line_of(key), key_path(key), message);
+}
+
+YAML::Node ConfigNode::value(const std::string& key) const {
+  used_->insert(key);
+  if (!has(key)) {
+    throw ConfigError(file_, line(), key_path(key), "missing required key");
+  }
+  return (*node_)[key];
+}
+
+ConfigNode ConfigNode::child(const std::string& key) const {
+  const YAML::Node v = value(key);
+  if (!v.IsMap()) {
+    fail(key, "expected a mapping of keys");
+  }
+  return ConfigNode(file_, key_path(key), v);
+}
+
+namespace {
+
+template <typename T>
+T scalar_as(const ConfigNode& self, const YAML::Node& v, const std::string& key,
+            const char* type_name) {
+  if (!v.IsScalar()) {
+    self.fail(key, fmt::format("expected {}, got a {}", type_name,
+                               v.IsMap() ? "mapping" : (v.IsSequence() ? "sequence" : "null")));
+  }
+  try {
+    return v.as<T>();
+  } catch (const YAML::Exception&) {
+    self.fail(key, fmt::format("expected {}, got '{}'", type_name, v.Scalar()));
+  }
+}
+
+}  // namespace
+
+double ConfigNode::get_double(const std::string& key) const {
+  const double x = scalar_as<double>(*this, value(key), key, "a number");
+  if (!std::isfinite(x)) {
+    fail(key, "must be a finite number");
+  }
+  return x;
+}
+
+int ConfigNode::get_int(const std::string& key) const {
+  return scalar_as<int>(*this, value(key), key, "an integer");
+}
+
+bool ConfigNode::get_bool(const std::string& key) const {
+  return scalar_as<bool>(*this, value(key), key, "true or false");
+}
+
+std::string ConfigNode::get_string(const std::string& key) const {
+  return scalar_as<std::string>(*this, value(key), key, "a string");
+}
+
+double ConfigNode::get_double_or(const std::string& key, double fallback) const {
+  used_->insert(key);
+  return has(key) ? get_double(key) : fallback;
+}
+
+int ConfigNode::get_int_or(const std::string& key, int fallback) const {
+  used_->insert(key);
+  return has(key) ? get_int(key) : fallback;
+}
+
+bool ConfigNode::get_bool_or(const std::string& key, bool fallback) const {
+  used_->insert(key);
+  return has(key) ? get_bool(key) : fallback;
+}
+
+std::string ConfigNode::get_string_or(const std::string& key, const std::string& fallback) const {
+  used_->insert(key);
+  return has(key) ? get_string(key) : fallback;
+}
+
+double ConfigNode::get_nonnegative(const std::string& key) const {
+  const double x = get_double(key);
+  if (x < 0.0) {
+    fail(key, fmt::format("must be >= 0, got {}", x));
+  }
+  return x;
+}
+
+double ConfigNode::get_positive(const std::string& key) const {
+  const double x = get_double(key);
+  if (x <= 0.0) {
+    fail(key, fmt::format("must be > 0, got {}", x));
+  }
+  return x;
+}
+
+double ConfigNode::get_in_range(const std::string& key, double lo, double hi) const {
+  const double x = get_double(key);
+  if (x < lo || x > hi) {
+    fail(key, fmt::format("must be in [{}, {}], got {}", lo, hi, x));
+  }
+  return x;
+}
+
+std::string ConfigNode::get_choice(const std::string& key,
+                                   const std::vector<std::string>& choices) const {
+  const std::string s = get_string(key);
+  if (std::find(choices.begin(), choices.end(), s) == choices.end()) {
+    fail(key, fmt::format("must be one of {}, got '{}'", fmt::join(choices, ", "), s));
+  }
+  return s;
+}
+
+std::string ConfigNode::get_choice_or(const std::string& key,
+                                      const std::vector<std::string>& choices,
+                                      const std::string& fallback) const {
+  used_->insert(key);
+  return has(key) ? get_choice(key, choices) : fallback;
+}
+
+Eigen::VectorXd ConfigNode::get_vector(const std::string& key, int n) const {
+  const YAML::Node v = value(key);
+  if (!v.IsSequence() || static_cast<int>(v.size()) != n) {
+    fail(key, fmt::format("expected a sequence of {} numbers", n));
+  }
+  Eigen::VectorXd out(n);
+  for (int i = 0; i < n; ++i) {
+    try {
+      out[i] = v[i].as<double>();
+    } catch (const YAML::Exception&) {
+      fail(key, fmt::format("element {} is not a number", i));
+    }
+    if (!std::isfinite(out[i])) {
+      fail(key, fmt::format("element {} must be finite", i));
+    }
+  }
+  return out;
+}
+
+Eigen::Vector3d ConfigNode::get_vec3(const std::string& key) const { return get_vector(key, 3); }
+
+void ConfigNode::finish() const {
+  const std::vector<std::string> all = keys();
+  for (const std::string& k : all) {
+    if (used_->count(k) != 0) {
+      continue;
+    }
+    std::string best;
+    int best_d = 1 << 30;
+    for (const std::string& u : *used_) {
+      const int d = edit_distance(k, u);
+      if (d < best_d) {
+        best_d = d;
+        best = u;
+      }
+    }
+    std::string msg = "unknown key";
+    if (!best.empty() && best_d <= std::max<int>(3, static_cast<int>(k.size()) / 3)) {
+      msg += fmt::format(" (did you mean '{}'?)", best);
+    }
+    fail(k, msg);
+  }
+}
+
+int edit_distance(const std::string& a, const std::string& b) {
+  std::vector<int> prev(b.size() + 1);
+  std::vector<int> cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) {
+    prev[j] = static_cast<int>(j);
+  }
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = static_cast<int>(i);
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const int sub = prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1);
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, sub});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+}  // namespace prenav::io

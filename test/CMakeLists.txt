@@ -1,0 +1,46 @@
+# test/ mirrors src/: test/<stage>/<name>_test.cpp becomes the executable <stage>_<name>_test,
+# registered with ctest test by test. test/bench/*.cpp are Google Benchmark targets, built
+# but never run by ctest (timings belong in README, not in assertions).
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(PRENAV_TEST_STAGES geo io ins dynamics filter render vision update sim apps)
+foreach(stage IN LISTS PRENAV_TEST_STAGES)
+  file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${stage}/*_test.cpp)
+  foreach(test_source IN LISTS tests)
+    get_filename_component(name ${test_source} NAME_WE)
+    set(target ${stage}_${name})
+    add_executable(${target} ${test_source})
+    target_link_libraries(${target} PRIVATE prenav::prenav prenav_warnings GTest::gtest_main
+                          fmt::fmt)
+    target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(${target} PRIVATE
+      PRENAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      PRENAV_BINARY_DIR="${PROJECT_BINARY_DIR}"
+      PRENAV_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+    gtest_discover_tests(${target} DISCOVERY_MODE PRE_TEST TEST_PREFIX "${target}."
+                         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                         PROPERTIES TIMEOUT 900)
+  endforeach()
+endforeach()
+
+# An outside project configures and builds against the installed package.
+add_test(NAME consumer_find_package
+  COMMAND ${CMAKE_COMMAND}
+    -DPRENAV_BINARY_DIR=${PROJECT_BINARY_DIR}
+    -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+    -DWORK_DIR=${PROJECT_BINARY_DIR}/consumer_test
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
+set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 900)
+
+if(PRENAV_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  file(GLOB benches CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
+  foreach(bench_source IN LISTS benches)
+    get_filename_component(name ${bench_source} NAME_WE)
+    add_executable(bench_${name} ${bench_source})
+    target_link_libraries(bench_${name} PRIVATE prenav::prenav prenav_warnings
+                          benchmark::benchmark_main fmt::fmt)
+    target_compile_definitions(bench_${name} PRIVATE PRENAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  endforeach()
+endif()

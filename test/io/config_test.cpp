@@ -1,0 +1,90 @@
+#include <prenav/io/config.hpp>
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace prenav::io {
+namespace {
+
+// Runs f, which must throw a ConfigError, and returns it for inspection.
+template <typename F>
+ConfigError expect_error(F&& f) {
+  try {
+    f();
+  } catch (const ConfigError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no ConfigError thrown";
+  return ConfigError("", 0, "", "");
+}
+
+const char* kDoc =
+    "name: test\n"            // line 1
+    "rate_hz: 100\n"          // line 2
+    "imu:\n"                  // line 3
+    "  sigma: -1\n"           // line 4
+    "  tau_s: abc\n"          // line 5
+    "  vec: [1, 2, 3]\n";     // line 6
+
+TEST(Config, ReadsValues) {
+  const ConfigNode root = ConfigNode::load_string(kDoc, "t.yaml");
+  EXPECT_EQ(root.get_string("name"), "test");
+  EXPECT_DOUBLE_EQ(root.get_positive("rate_hz"), 100.0);
+  EXPECT_EQ(root.child("imu").get_vec3("vec"), Eigen::Vector3d(1, 2, 3));
+  EXPECT_DOUBLE_EQ(root.get_double_or("absent", 4.5), 4.5);
+}
+
+TEST(Config, NegativeSigmaNamesFileLineAndKey) {
+  const ConfigNode imu = ConfigNode::load_string(kDoc, "t.yaml").child("imu");
+  const ConfigError e = expect_error([&] { imu.get_nonnegative("sigma"); });
+  EXPECT_EQ(e.file(), "t.yaml");
+  EXPECT_EQ(e.line(), 4);
+  EXPECT_EQ(e.key(), "imu.sigma");
+  EXPECT_NE(std::string(e.what()).find("t.yaml:4: imu.sigma"), std::string::npos) << e.what();
+}
+
+TEST(Config, WrongTypeNamesTheValue) {
+  const ConfigNode imu = ConfigNode::load_string(kDoc, "t.yaml").child("imu");
+  const ConfigError e = expect_error([&] { imu.get_double("tau_s"); });
+  EXPECT_EQ(e.line(), 5);
+  EXPECT_NE(std::string(e.what()).find("'abc'"), std::string::npos) << e.what();
+}
+
+TEST(Config, MissingKeyNamesTheMapping) {
+  const ConfigNode imu = ConfigNode::load_string(kDoc, "t.yaml").child("imu");
+  const ConfigError e = expect_error([&] { imu.get_double("rate"); });
+  EXPECT_EQ(e.key(), "imu.rate");
+  EXPECT_EQ(e.line(), 4);  // the mapping starts on the line of its first key
+  EXPECT_NE(std::string(e.what()).find("missing"), std::string::npos);
+}
+
+TEST(Config, UnknownKeySuggestsTheNearest) {
+  const ConfigNode root = ConfigNode::load_string("rate_hz: 1\nrat_hz: 2\n", "u.yaml");
+  root.get_double("rate_hz");
+  const ConfigError e = expect_error([&] { root.finish(); });
+  EXPECT_EQ(e.line(), 2);
+  EXPECT_EQ(e.key(), "rat_hz");
+  EXPECT_NE(std::string(e.what()).find("did you mean 'rate_hz'"), std::string::npos) << e.what();
+}
+
+TEST(Config, SyntaxErrorHasALine) {
+  const ConfigError e =
+      expect_error([] { ConfigNode::load_string("a: 1\nb: [1, 2\nc: 3\n", "s.yaml"); });
+  EXPECT_EQ(e.file(), "s.yaml");
+  EXPECT_GE(e.line(), 2);
+}
+
+TEST(Config, MissingFileIsAnError) {
+  const ConfigError e = expect_error([] { ConfigNode::load_file("/nonexistent/x.yaml"); });
+  EXPECT_EQ(e.file(), "/nonexistent/x.yaml");
+}
+
+TEST(Config, EditDistance) {
+  EXPECT_EQ(edit_distance("kitten", "sitting"), 3);
+  EXPECT_EQ(edit_distance("", "abc"), 3);
+  EXPECT_EQ(edit_distance("same", "same"), 0);
+}
+
+}  // namespace
+}  // namespace prenav::io
