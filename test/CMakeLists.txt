@@ -12,7 +12,7 @@ foreach(stage IN LISTS PRENAV_TEST_STAGES)
     set(target ${stage}_${name})
     add_executable(${target} ${test_source})
     target_link_libraries(${target} PRIVATE prenav::prenav prenav_warnings GTest::gtest_main
-                          fmt::fmt)
+                          fmt::fmt nlohmann_json::nlohmann_json)
     target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_definitions(${target} PRIVATE
       PRENAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
