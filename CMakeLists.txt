@@ -60,9 +60,9 @@ endif()
 # ---- install and export -------------------------------------------------------------
 include(CMakePackageConfigHelpers)
 install(DIRECTORY include/prenav DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY shaders/ DESTINATION ${CMAKE_INSTALL_DATADIR}/prenav/shaders)
+install(DIRECTORY shaders/ DESTINATION ${CMAKE_INSTALL_DATADIR}/prenav/shaders OPTIONAL)
 install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/prenav/config)
-install(DIRECTORY assets/ DESTINATION ${CMAKE_INSTALL_DATADIR}/prenav/assets)
+install(DIRECTORY assets/ DESTINATION ${CMAKE_INSTALL_DATADIR}/prenav/assets OPTIONAL)
 install(TARGETS prenav EXPORT prenavTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
