@@ -1,0 +1,113 @@
+#pragma once
+// Batch predictive renderer: one call draws N poses of the lead model into one single-channel
+// 8-bit atlas, one tile per pose, headless (EGL + an FBO, see egl_context.hpp).
+//
+// Layout: tile k is rows [k h, (k+1) h) of the atlas, so Atlas::tile(k) is a contiguous
+// cv::Mat view (no copy); row 0 of a tile is the top of the image (v = 0), column 0 its left.
+// Internally tile k is layer k of a 2D texture array: every tile is rasterised with the very
+// same viewport and projection, so tile k is bit for bit a single render of pose k. All tiles
+// are drawn by one instanced draw call (gl_InstanceID picks the pose and the layer; the vertex
+// shader writes gl_Layer where ARB_shader_viewport_layer_array allows, else a pass-through
+// geometry shader does) and read back by one transfer into a persistently mapped pixel buffer
+// object. Back faces are culled when the mesh is declared closed (Mesh::closed_outward).
+//
+// Long-wave IR shading (mimicking the thesis's flight images, figure 2.5: a bright airframe
+// and hotter engines on a dark sky). Each vertex carries an emission "temperature" T in 0..1
+// from the model sidecar (engines and exhaust hot, airframe warm; see model.hpp). A pixel of
+// the model gets
+//     I = 255 * T * (1 - k_grazing * (1 - |cos theta|)^2),   k_grazing = 0.35 by default,
+// evaluated per vertex and interpolated across each triangle (one varying keeps the software
+// rasteriser fast; emission varies slowly over the airframe), with theta the angle between
+// the surface normal and the line of sight: painted metal's emissivity
+// falls toward grazing angles, which gives the airframe its mild limb darkening and keeps
+// silhouette edges visible against one another. The sky is cold: background 0. No lighting,
+// no noise: sensor effects belong to the image-update stage.
+//
+// Depth: a 32-bit float depth buffer with reversed Z (GL 4.5 clip control), precise to well
+// under a millimetre from 3 to 300 m; standard Z on a 3.3 context (still < 1 cm at 300 m).
+#include <prenav/geo/relative_pose.hpp>
+#include <prenav/render/camera.hpp>
+#include <prenav/render/egl_context.hpp>
+#include <prenav/render/model.hpp>
+
+#include <opencv2/core.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace prenav::io {
+class ConfigNode;
+}
+
+namespace prenav::render {
+
+struct RendererConfig {
+  CameraIntrinsics camera;
+  int downscale = 1;  // tiles are camera.width/downscale x camera.height/downscale
+  using Platform = EglPlatform;
+  Platform platform = Platform::Auto;
+  double near_m = 1.0, far_m = 500.0;  // clip planes (camera z)
+  std::string shader_dir;              // empty: search (see shader_search_paths)
+  int max_tiles = 64;                  // atlas capacity (poses per call)
+  double grazing_darkening = 0.35;     // k_grazing above
+  bool cull_back_faces = true;         // when the mesh says closed_outward (exact for closed
+                                       // meshes: a back face is always hidden by a front one)
+  int tiles_per_draw = 0;              // 0: all tiles in one instanced draw; k: draws of k
+  bool force_geometry_shader = false;  // layer through a geometry shader even where the
+                                       // vertex shader could (tests both paths)
+
+  /// Keys: camera (mapping, CameraIntrinsics::from_config), downscale, platform
+  /// (auto|surfaceless|device), near_m, far_m, shader_dir, max_tiles, grazing_darkening,
+  /// cull_back_faces, tiles_per_draw; all but camera optional.
+  static RendererConfig from_config(const io::ConfigNode& node);
+  /// The intrinsics of one tile (the camera after the downscale).
+  CameraIntrinsics tile_camera() const { return camera.downscaled(downscale); }
+};
+
+/// Where shaders are looked for, in order: `explicit_dir` (when not empty), $PRENAV_SHADER_DIR,
+/// <executable dir>/../share/prenav/shaders, the install dir, the build tree's copy. The first
+/// that holds the shaders is used.
+std::vector<std::string> shader_search_paths(const std::string& explicit_dir);
+
+/// The tiles of the last render. Valid until the next render() or the renderer's destruction.
+class Atlas {
+ public:
+  int tile_count() const { return tile_count_; }
+  int tile_width() const { return tile_width_; }
+  int tile_height() const { return tile_height_; }
+  /// CV_8UC1, tile_count() * tile_height() rows by tile_width() columns.
+  const cv::Mat& image() const { return image_; }
+  /// A view of tile k (no copy).
+  cv::Mat tile(int k) const;
+
+ private:
+  friend class BatchRenderer;
+  cv::Mat image_;
+  int tile_count_ = 0, tile_width_ = 0, tile_height_ = 0;
+};
+
+/// Not thread-safe: use one renderer from one thread at a time (render() makes its context
+/// current on the calling thread). Several renderers may live in one process.
+class BatchRenderer {
+ public:
+  /// Creates the EGL context, compiles the shaders and uploads the mesh. Throws EglError when
+  /// EGL or a context cannot be had, std::runtime_error for a shader or GL failure,
+  /// std::invalid_argument for a bad configuration.
+  BatchRenderer(const RendererConfig& config, const Mesh& mesh);
+  ~BatchRenderer();
+  BatchRenderer(const BatchRenderer&) = delete;
+  BatchRenderer& operator=(const BatchRenderer&) = delete;
+
+  /// Render poses[k] into tile k; 1 <= poses.size() <= max_tiles().
+  const Atlas& render(const std::vector<geo::RelativePose>& poses);
+  int max_tiles() const;
+  const RendererConfig& config() const;
+  const EglContext& context() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace prenav::render

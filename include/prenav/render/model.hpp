@@ -1,0 +1,67 @@
+#pragma once
+// Triangle meshes of the lead aircraft, in the lead body frame L (x forward, y right, z down,
+// metres, origin at the sidecar's reference point), with a per-vertex IR temperature.
+//
+// A model is named by a small YAML sidecar (or passed directly; then it must sit beside a
+// same-named .yaml). Sidecar keys:
+//   model: kc135r.obj          # model file, relative to the sidecar's folder (or absolute);
+//                              # any format assimp reads (OBJ, glTF/GLB, AC3D, ...)
+//   metres_per_unit: 1.0       # file units -> metres (0.3048 for feet)
+//   axes_L: "-x y -z"          # lead axes x_L, y_L, z_L as signed file axes (a signed
+//                              # permutation; here file X points aft and Z up)
+//   origin_file: [0, 0, 0]     # the reference point in file coordinates and units ...
+//   origin_rule: forward_most_vertex   # ... or a rule finding it: the vertex furthest
+//                              # forward (the nose tip of a fuselage), exclusive with the above
+//   reference_point: "..."     # optional words saying what the origin is
+//   closed_outward: true       # optional (default false): every part is closed and wound
+//                              # counter-clockwise seen from outside, so back faces may be
+//                              # culled (twice the speed on a software rasteriser)
+//   temperature:               # optional IR emission 0..1 (see batch_renderer.hpp)
+//     default: 0.5             #   for every vertex not matched below
+//     materials: {exhaust: 1.0, nacelle: 0.72}   # material-name substring -> temperature
+//                              #   (case-insensitive; the longest matching key wins)
+//     boxes:                   #   named lead-frame boxes overriding the above (for a
+//       engine_1: {min: [..], max: [..], value: 0.9}   # third-party model whose materials
+//                              #   mean nothing)
+// p_L = A * metres_per_unit * (p_file - origin_file), A the signed permutation of axes_L.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace prenav::render {
+
+/// A contiguous run of triangles from one mesh of the file (an OBJ object, glTF primitive...).
+struct MeshPart {
+  std::string name;      // the file's mesh name (may be empty)
+  std::string material;  // the file's material name (may be empty)
+  std::uint32_t first_index = 0;  // into Mesh::indices
+  std::uint32_t index_count = 0;
+};
+
+struct Mesh {
+  std::vector<Eigen::Vector3f> positions_L;  // lead-frame metres
+  std::vector<Eigen::Vector3f> normals_L;    // unit, lead frame (smooth within 60 deg creases)
+  std::vector<float> temperature;            // per-vertex IR emission 0..1
+  std::vector<std::uint32_t> indices;        // triangles, 3 per face
+  std::vector<MeshPart> parts;
+  bool closed_outward = false;  // closed, counter-clockwise from outside: back faces cullable
+
+  std::size_t triangle_count() const { return indices.size() / 3; }
+  Eigen::AlignedBox3f bounds_L() const;
+  /// Bounds of the vertices used by the parts whose material contains none of `excluded`.
+  Eigen::AlignedBox3f bounds_L_excluding(const std::vector<std::string>& excluded) const;
+};
+
+/// Load a model through its sidecar (path ending .yaml/.yml) or a model file with a sidecar
+/// beside it. Throws io::ConfigError for a bad sidecar, std::runtime_error for a file assimp
+/// cannot read or a model without triangles.
+Mesh load_model(const std::string& sidecar_yaml_or_model_path);
+
+/// Triangulated, welded, with smooth normals, every node transform applied: the raw mesh in
+/// file coordinates (for tests and tools). Temperatures are all `default_temperature`.
+Mesh load_model_file_raw(const std::string& model_path, float default_temperature = 0.5f);
+
+}  // namespace prenav::render

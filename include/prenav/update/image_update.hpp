@@ -1,0 +1,154 @@
+#pragma once
+// The image update (thesis section 3.2.2): from the EKF's predicted relative pose, its 6x6
+// covariance H P H^T and a camera frame, find the relative pose whose rendering best matches
+// the frame, and its measurement covariance R.
+//
+// Three searches, all in the perturbation coordinates of geo::RelativePose
+// (delta = [ds_c (m); dphi_c (rad)]):
+//   thesis        the thesis's pattern search, faithfully: perturbations +/- the columns of the
+//                 Cholesky factor of the covariance (3.22)-(3.23), nominal and all 12
+//                 perturbations in one atlas per iteration, move to the best, shrink to 10%
+//                 when none improves, stop when the fine step finds none; R from a negated
+//                 Gaussian (or parabola) fitted to each degree of freedom's recorded error
+//                 curve (figure 3.1). Optionally coarse SSD then fine gradient (4.1.4).
+//   gauss_newton  ours: Levenberg-Marquardt on the per-pixel residuals of the feature images,
+//                 the Jacobian by central differences from the same 13-tile atlas, coarse to
+//                 fine over a renderer pyramid; R = k sigma_r^2 (J^T J)^-1 with sigma_r from
+//                 the final residual (so R grows with image noise) and k the residual's
+//                 correlation area (the blur correlates neighbouring pixels).
+//   sigma_point   the unscented variant of section 5.2.2: 2n+1 sigma points from the
+//                 covariance, a separable quadratic "hypersurface" through their 13 scores,
+//                 a jump to its minimum, the spread shrunk around it, repeated; R from the
+//                 fitted curvature.
+// Failures are statuses with a reason, never exceptions (an exception means misuse: a
+// renderer pyramid that lacks a configured level).
+#include <prenav/geo/relative_pose.hpp>
+#include <prenav/update/pose_renderer.hpp>
+#include <prenav/vision/metrics.hpp>
+
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+namespace prenav::io {
+class ConfigNode;
+}
+
+namespace prenav::update {
+
+enum class SearchKind { kThesis, kGaussNewton, kSigmaPoint };
+const char* search_name(SearchKind kind);
+SearchKind search_from_name(const std::string& name);  // std::invalid_argument if unknown
+std::vector<std::string> search_names();
+
+enum class UpdateStatus {
+  kOk,
+  kInvalidFrame,       // empty frame or a size the renderers do not match
+  kNoTarget,           // the frame is featureless, or the best render does not match it
+  kAllTilesEmpty,      // the tanker is outside every rendered tile at the prediction
+  kLostTarget,         // the search walked the tanker out of the view
+  kIterationCap,       // the search did not converge within its iteration cap
+  kCovarianceNotPd,    // the prior covariance has no Cholesky factor
+  kUnobservable,       // the final information matrix is singular: no finite R
+};
+const char* status_name(UpdateStatus status);
+
+struct ThesisSearchConfig {
+  vision::Metric coarse_metric = vision::Metric::kSsd;
+  vision::Metric fine_metric = vision::Metric::kSsd;  // gradient: section 4.1.4's option
+  double fine_fraction = 0.1;                         // 10% (section 3.2.2)
+  int max_iterations = 300;
+  enum class RFit { kGaussian, kParabola } r_fit = RFit::kGaussian;
+  int downscale = 1;  // which renderer of the pyramid
+};
+
+struct GaussNewtonConfig {
+  // Coarse to fine: levels L use downscales 2^(L-1), ..., 2, 1; each needs a renderer.
+  std::vector<int> downscales{4, 2, 1};
+  std::vector<int> max_iterations{8, 6, 5};   // per level
+  // Blur of each level (its own pixels): wider at the coarse levels widens the basin of
+  // convergence; the finest level keeps the thesis's 1 px.
+  std::vector<double> blur_sigma_px{2.0, 1.5, 1.0};
+  bool central_differences = true;  // false: one-sided, 7 tiles per iteration instead of 13
+  // Central-difference steps at full resolution [m m m rad rad rad]; a level of downscale d
+  // uses d times these (one step moves edges by a fraction of that level's pixel).
+  geo::Vec6 fd_step =
+      (geo::Vec6() << 0.05, 0.05, 0.2, 1.7453292519943e-3, 1.7453292519943e-3, 1.7453292519943e-3)
+          .finished();  // 0.1 deg
+  double lambda0 = 1e-3;          // Marquardt damping, relative to diag(J^T J)
+  double step_tolerance = 0.05;   // converged when every |step_k| < tol * fd_step_k * d
+  double coarse_step_tolerance = 0.5;  // the same, on the levels before the finest
+  double max_step_sigma = 2.0;    // trust region: |step| <= this many prior sigmas per axis
+};
+
+struct SigmaPointConfig {
+  double kappa = -3.0;            // spread sqrt(n + kappa) prior sigmas (n = 6)
+  int max_iterations = 25;
+  double min_shrink = 0.3;        // the spread shrinks at most to this fraction per iteration
+  double step_tolerance = 1.0;    // converged when every |step_k| < tol * fd_step_k
+  geo::Vec6 fd_step = GaussNewtonConfig{}.fd_step;
+  int downscale = 1;
+};
+
+struct UpdateConfig {
+  SearchKind search = SearchKind::kGaussNewton;
+  vision::MetricConfig metric;          // metric of gauss_newton and sigma_point
+  // The searches rotate the lead about this point of the lead frame (m), not about its origin
+  // at the nose tip: rotations about the nose mimic translations (a long valley in the cost,
+  // the thesis's x-pitch finding), rotations about the middle of the airframe do not. Results
+  // and R are in geo::RelativePose's coordinates all the same.
+  geo::Vec3 rotation_pivot_L_m{-20.0, 0.0, 0.0};
+  double min_frame_stddev = 2.0;        // 8-bit levels; below: a featureless frame
+  double min_correlation = 0.3;         // normalised correlation of the best render and frame
+  // Variance floor of R [m^2 x3, rad^2 x3]: what the model and the renderer can represent
+  // (a perfect synthetic match would otherwise report R ~ 0).
+  geo::Vec6 r_floor_sigma =
+      (geo::Vec6() << 0.005, 0.005, 0.01, 1.7453292519943e-4, 1.7453292519943e-4,
+       1.7453292519943e-4).finished();  // 0.01 deg
+  ThesisSearchConfig thesis;
+  GaussNewtonConfig gauss_newton;
+  SigmaPointConfig sigma_point;
+
+  /// The `update` mapping of config/update.yaml (degrees at this edge).
+  static UpdateConfig from_config(const io::ConfigNode& node);
+  /// The renderer downscales the configured search needs.
+  std::vector<int> required_downscales() const;
+};
+
+struct UpdateResult {
+  UpdateStatus status = UpdateStatus::kOk;
+  std::string reason;                        // empty when ok
+  geo::RelativePoseMeasurement measurement;  // valid when ok()
+  int render_calls = 0;                      // atlases rendered
+  int tiles_rendered = 0;                    // poses rendered
+  int iterations = 0;
+  double latency_s = 0.0;                    // wall time of the whole update
+  double final_score = 0.0;                  // metric of the best render against the frame
+  double correlation = 0.0;                  // normalised correlation of it (ssd, gradient)
+  bool ok() const { return status == UpdateStatus::kOk; }
+};
+
+class ImageUpdater {
+ public:
+  /// `renderers` must hold one renderer for each of config.required_downscales() (extra ones
+  /// are ignored); std::invalid_argument otherwise. Renderers are not owned.
+  ImageUpdater(UpdateConfig config, std::vector<PoseRenderer*> renderers);
+
+  /// One image update. `frame`: the camera image at full resolution, frame_size() (8-bit
+  /// gray/BGR, or float on the 8-bit scale); each level sees it area-averaged to its tiles.
+  UpdateResult update(const geo::RelativePose& predicted, const geo::Mat6& covariance,
+                      const cv::Mat& frame, double t_s = 0.0);
+
+  const UpdateConfig& config() const { return config_; }
+  /// The camera frame size the renderers imply.
+  cv::Size frame_size() const { return frame_size_; }
+
+ private:
+  PoseRenderer& level(int downscale) const;
+  UpdateConfig config_;
+  std::vector<PoseRenderer*> renderers_;
+  cv::Size frame_size_;
+};
+
+}  // namespace prenav::update

@@ -1,0 +1,63 @@
+#pragma once
+// What the image update needs from a renderer: draw a batch of relative poses, one tile each.
+// The searches use this interface, so they can be tested with a synthetic renderer and run on
+// render::BatchRenderer (BatchPoseRenderer below) in the filter.
+#include <prenav/geo/relative_pose.hpp>
+
+#include <opencv2/core.hpp>
+
+#include <memory>
+#include <vector>
+
+namespace prenav::render {
+class BatchRenderer;
+struct Mesh;
+struct RendererConfig;
+}  // namespace prenav::render
+
+namespace prenav::update {
+
+class PoseRenderer {
+ public:
+  virtual ~PoseRenderer() = default;
+  /// One tile per pose (views, valid until the next call); 1 <= poses.size() <= max_tiles().
+  virtual std::vector<cv::Mat> render(const std::vector<geo::RelativePose>& poses) = 0;
+  virtual int max_tiles() const = 0;
+  /// The size of a tile.
+  virtual cv::Size tile_size() const = 0;
+  /// The tile's resolution divisor relative to the camera frame (1 = full resolution).
+  virtual int downscale() const = 0;
+};
+
+/// render::BatchRenderer behind the PoseRenderer interface (no ownership).
+class BatchPoseRenderer : public PoseRenderer {
+ public:
+  explicit BatchPoseRenderer(render::BatchRenderer& renderer);
+  std::vector<cv::Mat> render(const std::vector<geo::RelativePose>& poses) override;
+  int max_tiles() const override;
+  cv::Size tile_size() const override;
+  int downscale() const override;
+
+ private:
+  render::BatchRenderer& renderer_;
+};
+
+/// Batch renderers of one model at several resolutions (a coarse-to-fine pyramid), owned.
+class RendererPyramid {
+ public:
+  /// One BatchRenderer per downscale factor (each config.downscale replaced by the factor).
+  RendererPyramid(const render::RendererConfig& config, const render::Mesh& mesh,
+                  const std::vector<int>& downscales);
+  ~RendererPyramid();
+  RendererPyramid(const RendererPyramid&) = delete;
+  RendererPyramid& operator=(const RendererPyramid&) = delete;
+
+  /// The renderers, for ImageUpdater.
+  std::vector<PoseRenderer*> levels() const;
+
+ private:
+  std::vector<std::unique_ptr<render::BatchRenderer>> renderers_;
+  std::vector<std::unique_ptr<BatchPoseRenderer>> adapters_;
+};
+
+}  // namespace prenav::update

@@ -1,0 +1,19 @@
+// Batch IR renderer, geometry stage: used only where the vertex shader cannot write gl_Layer.
+// Passes each triangle through unchanged, into the layer (tile) of its instance.
+layout(triangles) in;
+layout(triangle_strip, max_vertices = 3) out;
+
+in float g_intensity[];
+flat in int g_layer[];
+
+out float f_intensity;
+
+void main() {
+  for (int i = 0; i < 3; ++i) {
+    gl_Position = gl_in[i].gl_Position;
+    f_intensity = g_intensity[i];
+    gl_Layer = g_layer[0];
+    EmitVertex();
+  }
+  EndPrimitive();
+}

@@ -1,0 +1,40 @@
+#include <prenav/io/config.hpp>
+#include <prenav/render/camera.hpp>
+
+#include <stdexcept>
+#include <string>
+
+namespace prenav::render {
+
+CameraIntrinsics CameraIntrinsics::from_config(const io::ConfigNode& node) {
+  CameraIntrinsics c;
+  c.fx = node.get_positive("fx_px");
+  c.fy = node.get_positive("fy_px");
+  c.cx = node.get_double("cx_px");
+  c.cy = node.get_double("cy_px");
+  c.width = node.get_int("width_px");
+  c.height = node.get_int("height_px");
+  if (c.width <= 0) node.fail("width_px", "must be > 0, got " + std::to_string(c.width));
+  if (c.height <= 0) node.fail("height_px", "must be > 0, got " + std::to_string(c.height));
+  node.finish();
+  return c;
+}
+
+CameraIntrinsics CameraIntrinsics::downscaled(int factor) const {
+  if (factor < 1) throw std::invalid_argument("downscale factor must be >= 1");
+  if (factor == 1) return *this;
+  const double f = factor;
+  CameraIntrinsics c;
+  c.fx = fx / f;
+  c.fy = fy / f;
+  c.cx = (cx + 0.5) / f - 0.5;
+  c.cy = (cy + 0.5) / f - 0.5;
+  c.width = width / factor;
+  c.height = height / factor;
+  if (c.width < 1 || c.height < 1) {
+    throw std::invalid_argument("downscale factor leaves an empty image");
+  }
+  return c;
+}
+
+}  // namespace prenav::render

@@ -1,0 +1,241 @@
+#include <prenav/io/config.hpp>
+#include <prenav/render/model.hpp>
+
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace prenav::render {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+// Triangulated, welded, smooth normals (60 deg creases keep wing edges sharp), node transforms
+// applied, lines and points dropped: what the renderer draws.
+Mesh import_file(const std::string& path, float default_temperature) {
+  Assimp::Importer importer;
+  importer.SetPropertyFloat(AI_CONFIG_PP_GSN_MAX_SMOOTHING_ANGLE, 60.0f);
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_LINE | aiPrimitiveType_POINT);
+  const unsigned flags = aiProcess_Triangulate | aiProcess_GenSmoothNormals |
+                         aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
+                         aiProcess_SortByPType;
+  const aiScene* scene = importer.ReadFile(path, flags);
+  if (scene == nullptr || scene->mRootNode == nullptr) {
+    throw std::runtime_error(
+        fmt::format("cannot load model '{}': {}", path, importer.GetErrorString()));
+  }
+  Mesh mesh;
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    const aiMesh* am = scene->mMeshes[m];
+    if ((am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) == 0) continue;
+    const auto base = static_cast<std::uint32_t>(mesh.positions_L.size());
+    for (unsigned i = 0; i < am->mNumVertices; ++i) {
+      const aiVector3D& p = am->mVertices[i];
+      mesh.positions_L.emplace_back(p.x, p.y, p.z);
+      if (am->HasNormals()) {
+        const aiVector3D& n = am->mNormals[i];
+        mesh.normals_L.emplace_back(n.x, n.y, n.z);
+      } else {
+        mesh.normals_L.emplace_back(0.0f, 0.0f, 0.0f);
+      }
+    }
+    MeshPart part;
+    part.name = am->mName.C_Str();
+    if (scene->mMaterials != nullptr && am->mMaterialIndex < scene->mNumMaterials) {
+      aiString name;
+      scene->mMaterials[am->mMaterialIndex]->Get(AI_MATKEY_NAME, name);
+      part.material = name.C_Str();
+    }
+    part.first_index = static_cast<std::uint32_t>(mesh.indices.size());
+    for (unsigned f = 0; f < am->mNumFaces; ++f) {
+      const aiFace& face = am->mFaces[f];
+      if (face.mNumIndices != 3) continue;
+      for (int k = 0; k < 3; ++k) mesh.indices.push_back(base + face.mIndices[k]);
+    }
+    part.index_count = static_cast<std::uint32_t>(mesh.indices.size()) - part.first_index;
+    if (part.index_count > 0) mesh.parts.push_back(part);
+  }
+  if (mesh.indices.empty()) {
+    throw std::runtime_error(fmt::format("model '{}' has no triangles", path));
+  }
+  mesh.temperature.assign(mesh.positions_L.size(), default_temperature);
+  return mesh;
+}
+
+// axes_L "-x y -z": row i of A picks the signed file axis that lead axis i is.
+Eigen::Matrix3f parse_axes(const io::ConfigNode& node) {
+  const std::string text = node.get_string("axes_L");
+  std::istringstream in(text);
+  std::string word;
+  Eigen::Matrix3f A = Eigen::Matrix3f::Zero();
+  int row = 0;
+  bool used[3] = {false, false, false};
+  while (in >> word) {
+    float sign = 1.0f;
+    std::string w = lower(word);
+    if (!w.empty() && (w[0] == '-' || w[0] == '+')) {
+      sign = w[0] == '-' ? -1.0f : 1.0f;
+      w = w.substr(1);
+    }
+    if (row >= 3 || w.size() != 1 || w[0] < 'x' || w[0] > 'z' || used[w[0] - 'x']) {
+      node.fail("axes_L", "must name each file axis once, signed, e.g. \"-x y -z\"; got \"" +
+                              text + "\"");
+    }
+    used[w[0] - 'x'] = true;
+    A(row++, w[0] - 'x') = sign;
+  }
+  if (row != 3) node.fail("axes_L", "needs three signed axes, e.g. \"-x y -z\"; got \"" + text + "\"");
+  return A;
+}
+
+}  // namespace
+
+Eigen::AlignedBox3f Mesh::bounds_L() const {
+  Eigen::AlignedBox3f box;
+  for (const auto& p : positions_L) box.extend(p);
+  return box;
+}
+
+Eigen::AlignedBox3f Mesh::bounds_L_excluding(const std::vector<std::string>& excluded) const {
+  Eigen::AlignedBox3f box;
+  for (const MeshPart& part : parts) {
+    const std::string material = lower(part.material);
+    const bool skip = std::any_of(excluded.begin(), excluded.end(), [&](const std::string& e) {
+      return material.find(lower(e)) != std::string::npos;
+    });
+    if (skip) continue;
+    for (std::uint32_t i = part.first_index; i < part.first_index + part.index_count; ++i) {
+      box.extend(positions_L[indices[i]]);
+    }
+  }
+  return box;
+}
+
+Mesh load_model_file_raw(const std::string& model_path, float default_temperature) {
+  return import_file(model_path, default_temperature);
+}
+
+Mesh load_model(const std::string& sidecar_yaml_or_model_path) {
+  fs::path sidecar = sidecar_yaml_or_model_path;
+  const std::string ext = lower(sidecar.extension().string());
+  if (ext != ".yaml" && ext != ".yml") {
+    sidecar.replace_extension(".yaml");
+    if (!fs::exists(sidecar)) {
+      throw std::runtime_error(fmt::format(
+          "model '{}' has no sidecar '{}' giving its axes, units and origin (see "
+          "prenav/render/model.hpp)",
+          sidecar_yaml_or_model_path, sidecar.string()));
+    }
+  }
+  const io::ConfigNode node = io::ConfigNode::load_file(sidecar.string());
+  fs::path model = node.get_string("model");
+  if (model.is_relative()) model = sidecar.parent_path() / model;
+  if (!fs::exists(model)) node.fail("model", "no such file '" + model.string() + "'");
+  const float scale = static_cast<float>(node.get_positive("metres_per_unit"));
+  const Eigen::Matrix3f A = parse_axes(node);
+  const bool has_origin = node.has("origin_file");
+  const bool has_rule = node.has("origin_rule");
+  if (has_origin == has_rule) {
+    node.fail(has_origin ? "origin_rule" : "origin_file",
+              "give exactly one of origin_file (a point in file units) and origin_rule");
+  }
+  Eigen::Vector3f origin_file = Eigen::Vector3f::Zero();
+  if (has_origin) origin_file = node.get_vec3("origin_file").cast<float>();
+  const bool forward_most =
+      has_rule && node.get_choice("origin_rule", {"forward_most_vertex"}) == "forward_most_vertex";
+  node.get_string_or("reference_point", "");
+  const bool closed_outward = node.get_bool_or("closed_outward", false);
+
+  float default_temperature = 0.5f;
+  std::vector<std::pair<std::string, float>> materials;
+  struct Box {
+    Eigen::AlignedBox3f box;
+    float value;
+  };
+  std::vector<Box> boxes;
+  if (node.has("temperature")) {
+    const io::ConfigNode t = node.child("temperature");
+    if (t.has("default")) default_temperature = static_cast<float>(t.get_in_range("default", 0, 1));
+    if (t.has("materials")) {
+      const io::ConfigNode m = t.child("materials");
+      for (const std::string& key : m.keys()) {
+        materials.emplace_back(lower(key), static_cast<float>(m.get_in_range(key, 0, 1)));
+      }
+      m.finish();
+    }
+    if (t.has("boxes")) {
+      const io::ConfigNode b = t.child("boxes");
+      for (const std::string& key : b.keys()) {
+        const io::ConfigNode one = b.child(key);
+        Box box{Eigen::AlignedBox3f(one.get_vec3("min").cast<float>(),
+                                    one.get_vec3("max").cast<float>()),
+                static_cast<float>(one.get_in_range("value", 0, 1))};
+        if (box.box.isEmpty()) one.fail("max", "must be >= min on every axis");
+        boxes.push_back(box);
+        one.finish();
+      }
+      b.finish();
+    }
+    t.finish();
+  }
+  node.finish();
+
+  Mesh mesh = import_file(model.string(), default_temperature);
+  for (std::size_t i = 0; i < mesh.positions_L.size(); ++i) {
+    mesh.positions_L[i] = A * (scale * (mesh.positions_L[i] - origin_file));
+    const Eigen::Vector3f n = A * mesh.normals_L[i];
+    mesh.normals_L[i] = n.norm() > 0.0f ? n.normalized() : n;
+  }
+  if (A.determinant() < 0.0f) {  // a mirroring axis map turns the winding over
+    for (std::size_t i = 0; i + 2 < mesh.indices.size(); i += 3) {
+      std::swap(mesh.indices[i + 1], mesh.indices[i + 2]);
+    }
+  }
+  mesh.closed_outward = closed_outward;
+  if (forward_most) {
+    Eigen::Vector3f tip(-std::numeric_limits<float>::infinity(), 0, 0);
+    for (const auto& p : mesh.positions_L) {
+      if (p.x() > tip.x()) tip = p;
+    }
+    for (auto& p : mesh.positions_L) p -= tip;
+  }
+  // Longest matching material key wins, so "engine_exhaust" beats "engine".
+  for (const MeshPart& part : mesh.parts) {
+    const std::string material = lower(part.material);
+    std::size_t best = 0;
+    float value = default_temperature;
+    for (const auto& [key, v] : materials) {
+      if (key.size() > best && material.find(key) != std::string::npos) {
+        best = key.size();
+        value = v;
+      }
+    }
+    if (best == 0) continue;
+    for (std::uint32_t i = part.first_index; i < part.first_index + part.index_count; ++i) {
+      mesh.temperature[mesh.indices[i]] = value;
+    }
+  }
+  for (const Box& box : boxes) {
+    for (std::size_t i = 0; i < mesh.positions_L.size(); ++i) {
+      if (box.box.contains(mesh.positions_L[i])) mesh.temperature[i] = box.value;
+    }
+  }
+  return mesh;
+}
+
+}  // namespace prenav::render

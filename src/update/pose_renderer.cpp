@@ -1,0 +1,43 @@
+#include <prenav/render/batch_renderer.hpp>
+#include <prenav/update/pose_renderer.hpp>
+
+namespace prenav::update {
+
+BatchPoseRenderer::BatchPoseRenderer(render::BatchRenderer& renderer) : renderer_(renderer) {}
+
+std::vector<cv::Mat> BatchPoseRenderer::render(const std::vector<geo::RelativePose>& poses) {
+  const render::Atlas& atlas = renderer_.render(poses);
+  std::vector<cv::Mat> tiles;
+  tiles.reserve(atlas.tile_count());
+  for (int k = 0; k < atlas.tile_count(); ++k) tiles.push_back(atlas.tile(k));
+  return tiles;
+}
+
+int BatchPoseRenderer::max_tiles() const { return renderer_.max_tiles(); }
+
+cv::Size BatchPoseRenderer::tile_size() const {
+  const render::CameraIntrinsics c = renderer_.config().tile_camera();
+  return {c.width, c.height};
+}
+
+int BatchPoseRenderer::downscale() const { return renderer_.config().downscale; }
+
+RendererPyramid::RendererPyramid(const render::RendererConfig& config, const render::Mesh& mesh,
+                                 const std::vector<int>& downscales) {
+  for (int d : downscales) {
+    render::RendererConfig c = config;
+    c.downscale = d;
+    renderers_.push_back(std::make_unique<render::BatchRenderer>(c, mesh));
+    adapters_.push_back(std::make_unique<BatchPoseRenderer>(*renderers_.back()));
+  }
+}
+
+RendererPyramid::~RendererPyramid() = default;
+
+std::vector<PoseRenderer*> RendererPyramid::levels() const {
+  std::vector<PoseRenderer*> out;
+  for (const auto& a : adapters_) out.push_back(a.get());
+  return out;
+}
+
+}  // namespace prenav::update

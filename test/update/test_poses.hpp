@@ -1,0 +1,63 @@
+#pragma once
+// Test geometry for the image update: the wing camera at pre-contact and contact behind a
+// KC-135R-like tanker, as RelativePose values, and the 320x256 test camera.
+#include <prenav/dynamics/formation.hpp>
+#include <prenav/geo/relative_pose.hpp>
+#include <prenav/render/camera.hpp>
+
+#include <cmath>
+
+namespace prenav::update::testing {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180.0;
+
+/// The relative pose seen by a camera at p_cam_L (lead frame) whose boresight is the lead's x
+/// axis pitched up by pitch_up_rad (the wing holds the lead's attitude; the thesis's camera
+/// is mounted +28 deg, section 2.10).
+inline geo::RelativePose camera_pose(const geo::Vec3& p_cam_L, double pitch_up_rad = 28 * kDeg) {
+  const double c = std::cos(pitch_up_rad), s = std::sin(pitch_up_rad);
+  const geo::Vec3 z_c(c, 0.0, -s);  // boresight: forward and up (lead z is down)
+  const geo::Vec3 x_c(0.0, 1.0, 0.0);  // image right = lead right
+  const geo::Vec3 y_c = z_c.cross(x_c);  // image down
+  geo::Mat3 C_c_L;
+  C_c_L.col(0) = x_c;
+  C_c_L.col(1) = y_c;
+  C_c_L.col(2) = z_c;
+  geo::RelativePose pose;
+  pose.C_L_c = C_c_L.transpose();
+  pose.s_c = pose.C_L_c * (-p_cam_L);  // the lead's origin relative to the camera, in c
+  return pose;
+}
+
+/// The boom nozzle of the formation geometry (about (-40.4, 0, 7.8) m in L).
+inline geo::Vec3 nozzle_L_m() { return dynamics::FormationGeometry{}.nozzle_L_m(); }
+
+/// Pre-contact: the camera 20 m behind and 6 m below the nozzle; contact 5 m closer, 3 m
+/// higher.
+inline geo::RelativePose precontact_pose() {
+  return camera_pose(nozzle_L_m() + geo::Vec3(-20.0, 0.0, 6.0));
+}
+inline geo::RelativePose contact_pose() {
+  return camera_pose(nozzle_L_m() + geo::Vec3(-15.0, 0.0, 3.0));
+}
+
+/// 320x256, fx = fy = 300 px: 56 deg horizontal, 46 deg vertical field of view.
+inline render::CameraIntrinsics test_camera() {
+  render::CameraIntrinsics c;
+  c.fx = c.fy = 300.0;
+  c.cx = 159.5;
+  c.cy = 127.5;
+  c.width = 320;
+  c.height = 256;
+  return c;
+}
+
+/// The 2 m / 2 deg prediction error of issue 5's tests, signs mixed.
+inline geo::Vec6 test_offset() {
+  geo::Vec6 d;
+  d << 2.0, -2.0, 2.0, 2.0 * kDeg, -2.0 * kDeg, 2.0 * kDeg;
+  return d;
+}
+
+}  // namespace prenav::update::testing
