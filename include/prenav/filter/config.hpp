@@ -1,0 +1,80 @@
+#pragma once
+// Configuration of the relative-navigation EKF: lead model (3.9)-(3.14), wing IMU error model
+// (3.1)-(3.4), initial uncertainties (Table 4.2), camera mount (2.42)-(2.43) and rates.
+// SI inside; the YAML file (config/filter.yaml) carries degrees and the units in the key names.
+#include <prenav/filter/state.hpp>
+#include <prenav/ins/imu_model.hpp>
+
+#include <string>
+#include <vector>
+
+namespace prenav::io {
+class ConfigNode;
+}
+
+namespace prenav::filter {
+
+/// The lead's stochastic kinematic model, section 3.1.2.
+///
+/// Choice for (3.9): v_x is modelled as a known reference speed plus a first-order
+/// Gauss-Markov deviation, v_x = vx_ref + d with d' = -d / tau_vx + w. A Gauss-Markov process
+/// on v_x itself would pull a tanker's 200 m/s toward zero at 200/tau m/s^2 (metres of false
+/// along-track drift per minute for any usable tau); about a reference it only pulls toward
+/// the briefed refuelling speed. vx_ref is the briefed ground speed, or the lead's initial
+/// estimated v_x when not given (vx_ref_m_per_s <= 0). The Jacobian -1/tau of (3.15) is the
+/// same either way.
+struct LeadModelConfig {
+  double vx_ref_m_per_s = 0.0;        // <= 0: use the initial estimate
+  double tau_vx_s = 60.0;             // correlation time of the v_x deviation
+  double sigma_vx_m_per_s = 0.5;      // steady-state sigma of the v_x deviation
+  double psd_vy_m2_per_s3 = 2.5e-3;   // white-noise PSD driving v_y (3.10)
+  double psd_vz_m2_per_s3 = 2.5e-3;   // white-noise PSD driving v_z (3.11)
+  double tau_roll_s = 10.0;           // (3.12)
+  double sigma_roll_rad = 0.5 * 3.14159265358979323846 / 180.0;
+  double tau_pitch_s = 10.0;          // (3.13)
+  double sigma_pitch_rad = 0.3 * 3.14159265358979323846 / 180.0;
+  double g_m_per_s2 = 9.80665;        // g of the turn kinematics (3.14)
+
+  // Driving PSDs of the Gauss-Markov processes, 2 sigma^2 / tau.
+  double psd_vx() const { return 2.0 * sigma_vx_m_per_s * sigma_vx_m_per_s / tau_vx_s; }
+  double psd_roll() const { return 2.0 * sigma_roll_rad * sigma_roll_rad / tau_roll_s; }
+  double psd_pitch() const { return 2.0 * sigma_pitch_rad * sigma_pitch_rad / tau_pitch_s; }
+};
+
+/// Table 4.2: 1-sigma initial uncertainties, the same for both aircraft (NED for positions
+/// and velocities; roll/pitch/heading). The lead's v_L is in its body frame; the wing's psi is
+/// a rotation vector in NED, its level components taken as the roll/pitch sigma and its down
+/// component as the heading sigma (exact for a level aircraft). Biases start at the IMU
+/// model's sigmas.
+struct InitialUncertainty {
+  double position_m = 5.0;
+  double velocity_m_per_s = 0.1;
+  double roll_pitch_rad = 1.0 * 3.14159265358979323846 / 180.0;
+  double heading_rad = 5.0 * 3.14159265358979323846 / 180.0;
+};
+
+struct FilterConfig {
+  double filter_rate_hz = 10.0;   // covariance propagation rate (the INS runs at the IMU rate)
+  LeadModelConfig lead;
+  ins::ImuErrorModel imu;         // wing IMU (3.1)-(3.4); scale factors are not estimated
+  InitialUncertainty initial;
+  CameraMount camera = CameraMount::from_boresight_rpy(
+      Vec3(5.0, 0.0, 0.3), Vec3(0.0, 28.0 * 3.14159265358979323846 / 180.0, 0.0));
+
+  /// The 24x24 initial covariance: Table 4.2 for both aircraft, IMU bias sigmas.
+  Mat24 initial_covariance() const;
+  /// The 18 PSDs of w (3.19), the diagonal of Q.
+  Vec18 noise_psd() const;
+};
+
+/// Read a `filter` mapping (keys: see config/filter.yaml). Its `imu_preset` (a name such as
+/// "hg1700" or a path) is resolved by ins::find_imu_preset in `config_dirs`, so one IMU preset
+/// drives both the simulator and the filter.
+FilterConfig load_filter_config(const io::ConfigNode& node,
+                                const std::vector<std::string>& config_dirs);
+/// Load a file whose top level has a `filter` mapping; presets are looked up in the file's
+/// own directory first, then in `config_dirs`.
+FilterConfig load_filter_config_file(const std::string& path,
+                                     const std::vector<std::string>& config_dirs = {});
+
+}  // namespace prenav::filter

@@ -1,0 +1,82 @@
+#pragma once
+// The relative-navigation extended Kalman filter (section 3.2): the wing's nominal mechanized
+// at the IMU rate, the lead's nominal by its model, the 24-state error covariance propagated
+// by Van Loan at the filter rate, and relative-pose updates (from the image update, or any
+// relative pose sensor) in Joseph form with error-state feedback and reset.
+//
+// Flight-software properties: fixed-size Eigen types throughout, and propagate(), update(),
+// predicted_measurement(), measurement_covariance_prior(), H() and state() do no heap
+// allocation (test/filter/allocation_test.cpp counts them).
+//
+// Time: propagate() takes the IMU samples in order; update() takes a measurement of the
+// current time (the caller propagates to the measurement's time first; the pose is applied
+// at the nominal's time, whose distance from z.t_s is at most one IMU interval when the
+// caller does so).
+#include <prenav/filter/config.hpp>
+#include <prenav/filter/state.hpp>
+#include <prenav/geo/relative_pose.hpp>
+#include <prenav/ins/imu_sample.hpp>
+#include <prenav/ins/strapdown.hpp>
+
+namespace prenav::filter {
+
+/// What one update did.
+struct UpdateResult {
+  bool applied = false;         // false if S was not positive definite (nothing changed)
+  Vec6 innovation = Vec6::Zero();  // z [-] h(x_prior), in the RelativePose perturbation coords
+  Mat6 S = Mat6::Zero();           // H P H^T + R
+  double nis = 0.0;                // innovation^T S^-1 innovation, ~ chi2(6) if consistent
+};
+
+class RelativeNavFilter {
+ public:
+  /// Start from a nominal state and covariance P0 (24x24, symmetric positive definite).
+  RelativeNavFilter(const FilterConfig& config, const NominalState& initial, const Mat24& P0);
+  /// Start with P0 = config.initial_covariance() (Table 4.2 and the IMU bias sigmas).
+  RelativeNavFilter(const FilterConfig& config, const NominalState& initial);
+
+  /// One IMU sample: bias-compensate and mechanize the wing, advance the lead's model, and
+  /// propagate the covariance whenever a filter period (1 / filter_rate_hz) has accumulated.
+  void propagate(const ins::ImuSample& imu);
+
+  /// Propagate the covariance over the interval accumulated since the last covariance step
+  /// (update() does this first); afterwards covariance_time_s() equals the nominal's time.
+  void propagate_covariance();
+
+  /// A relative-pose update with the measurement's R (Joseph form, feedback, reset).
+  UpdateResult update(const geo::RelativePoseMeasurement& z);
+
+  /// Relative position and attitude of the tanker w.r.t. the wing body, in W and in n, with
+  /// covariances from P as of covariance_time_s().
+  RelativeNavSolution state() const;
+
+  /// h(x_hat): the predicted pose of the lead in the camera frame, (2.42)-(2.43).
+  geo::RelativePose predicted_measurement() const;
+  /// H P H^T (6x6), the prior covariance of the predicted pose; propagates the covariance to
+  /// the current time first, like update(). The image update sizes its perturbations with it
+  /// (3.22)-(3.23).
+  Mat6 measurement_covariance_prior();
+  /// The analytical measurement Jacobian at the current nominal.
+  Mat6x24 H() const;
+
+  const NominalState& nominal() const { return x_; }
+  const Mat24& covariance() const { return P_; }
+  double covariance_time_s() const { return x_.wing.t_s - pending_dt_s_; }
+  const FilterConfig& config() const { return config_; }
+  /// The reference speed the lead's v_x deviation decays toward (LeadModelConfig).
+  double lead_vx_ref_m_per_s() const { return vx_ref_m_per_s_; }
+
+ private:
+  FilterConfig config_;
+  Vec18 q_psd_;
+  double period_s_;
+  double vx_ref_m_per_s_;
+  NominalState x_;
+  ins::Strapdown ins_;
+  Mat24 P_;
+  double pending_dt_s_ = 0.0;
+  Vec3 dv_n_sum_ = Vec3::Zero();  // integral of the specific force in n over the pending time
+  Mat3 C_e_n_ = Mat3::Identity(); // NED at the wing, refreshed at each covariance step
+};
+
+}  // namespace prenav::filter

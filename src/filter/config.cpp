@@ -1,0 +1,83 @@
+#include <prenav/filter/config.hpp>
+
+#include <prenav/io/config.hpp>
+
+#include <filesystem>
+
+namespace prenav::filter {
+
+namespace {
+constexpr double kRadPerDeg = 3.14159265358979323846 / 180.0;
+}  // namespace
+
+Mat24 FilterConfig::initial_covariance() const {
+  const InitialUncertainty& u = initial;
+  const Vec3 pos = Vec3::Constant(u.position_m * u.position_m);
+  const Vec3 vel = Vec3::Constant(u.velocity_m_per_s * u.velocity_m_per_s);
+  const Vec3 att(u.roll_pitch_rad * u.roll_pitch_rad, u.roll_pitch_rad * u.roll_pitch_rad,
+                 u.heading_rad * u.heading_rad);
+  const double sa = imu.accel_bias_sigma_m_per_s2;
+  const double sg = imu.gyro_bias_sigma_rad_per_s;
+  Vec24 d;
+  d << pos, vel, att, Vec3::Constant(sa * sa), Vec3::Constant(sg * sg), pos, vel, att;
+  return d.asDiagonal();
+}
+
+Vec18 FilterConfig::noise_psd() const {
+  Vec18 q;
+  q << Vec3::Constant(imu.accel_noise_psd()), Vec3::Constant(imu.gyro_noise_psd()),
+      Vec3::Constant(imu.accel_bias_driving_psd()), Vec3::Constant(imu.gyro_bias_driving_psd()),
+      lead.psd_vx(), lead.psd_vy_m2_per_s3, lead.psd_vz_m2_per_s3, lead.psd_roll(),
+      lead.psd_pitch(), 0.0;
+  return q;
+}
+
+FilterConfig load_filter_config(const io::ConfigNode& node,
+                                const std::vector<std::string>& config_dirs) {
+  FilterConfig c;
+  c.filter_rate_hz = node.get_positive("filter_rate_hz");
+  c.imu = ins::load_imu_preset(ins::find_imu_preset(node.get_string("imu_preset"), config_dirs));
+
+  const io::ConfigNode cam = node.child("camera");
+  c.camera = CameraMount::from_boresight_rpy(cam.get_vec3("lever_arm_W_m"),
+                                             cam.get_vec3("boresight_rpy_deg") * kRadPerDeg);
+  cam.finish();
+
+  const io::ConfigNode lead = node.child("lead_model");
+  LeadModelConfig& m = c.lead;
+  m.vx_ref_m_per_s = lead.get_nonnegative("vx_ref_m_per_s");
+  m.tau_vx_s = lead.get_positive("tau_vx_s");
+  m.sigma_vx_m_per_s = lead.get_nonnegative("sigma_vx_m_per_s");
+  m.psd_vy_m2_per_s3 = lead.get_nonnegative("psd_vy_m2_per_s3");
+  m.psd_vz_m2_per_s3 = lead.get_nonnegative("psd_vz_m2_per_s3");
+  m.tau_roll_s = lead.get_positive("tau_roll_s");
+  m.sigma_roll_rad = lead.get_in_range("sigma_roll_deg", 0.0, 90.0) * kRadPerDeg;
+  m.tau_pitch_s = lead.get_positive("tau_pitch_s");
+  m.sigma_pitch_rad = lead.get_in_range("sigma_pitch_deg", 0.0, 90.0) * kRadPerDeg;
+  m.g_m_per_s2 = lead.get_positive("g_m_per_s2");
+  lead.finish();
+
+  const io::ConfigNode init = node.child("initial_uncertainty");
+  InitialUncertainty& u = c.initial;
+  u.position_m = init.get_positive("position_m");
+  u.velocity_m_per_s = init.get_positive("velocity_m_per_s");
+  u.roll_pitch_rad = init.get_in_range("roll_pitch_deg", 1e-9, 90.0) * kRadPerDeg;
+  u.heading_rad = init.get_in_range("heading_deg", 1e-9, 180.0) * kRadPerDeg;
+  init.finish();
+
+  node.finish();
+  return c;
+}
+
+FilterConfig load_filter_config_file(const std::string& path,
+                                     const std::vector<std::string>& config_dirs) {
+  const io::ConfigNode root = io::ConfigNode::load_file(path);
+  std::vector<std::string> dirs;
+  dirs.push_back(std::filesystem::path(path).parent_path().string());
+  dirs.insert(dirs.end(), config_dirs.begin(), config_dirs.end());
+  FilterConfig c = load_filter_config(root.child("filter"), dirs);
+  root.finish();
+  return c;
+}
+
+}  // namespace prenav::filter

@@ -1,0 +1,137 @@
+#include <prenav/filter/ekf.hpp>
+
+#include <prenav/filter/model.hpp>
+#include <prenav/geo/earth.hpp>
+
+#include <Eigen/Cholesky>
+
+#include <cmath>
+
+namespace prenav::filter {
+
+namespace {
+
+Mat3 C_e_n_at(const Vec3& p_e) {
+  const geo::Lla lla = geo::ecef_to_lla(p_e);
+  return geo::C_e_n(lla.lat_rad, lla.lon_rad);
+}
+
+}  // namespace
+
+RelativeNavFilter::RelativeNavFilter(const FilterConfig& config, const NominalState& initial,
+                                     const Mat24& P0)
+    : config_(config),
+      q_psd_(config.noise_psd()),
+      period_s_(1.0 / config.filter_rate_hz),
+      vx_ref_m_per_s_(config.lead.vx_ref_m_per_s > 0.0 ? config.lead.vx_ref_m_per_s
+                                                       : initial.lead.v_L_L.x()),
+      x_(initial),
+      ins_(initial.wing),
+      P_(0.5 * (P0 + P0.transpose())),
+      C_e_n_(C_e_n_at(initial.wing.p_eb_e)) {}
+
+RelativeNavFilter::RelativeNavFilter(const FilterConfig& config, const NominalState& initial)
+    : RelativeNavFilter(config, initial, config.initial_covariance()) {}
+
+void RelativeNavFilter::propagate(const ins::ImuSample& imu) {
+  const double dt = imu.dt_s;
+  // (3.1)-(3.2): remove the estimated biases, held over the sample.
+  ins::ImuSample corrected = imu;
+  corrected.dtheta_ib_b -= x_.gyro_bias_b * dt;
+  corrected.dv_ib_b -= x_.accel_bias_b * dt;
+  dv_n_sum_.noalias() += C_e_n_ * (x_.wing.C_b_e * corrected.dv_ib_b);
+
+  x_.wing = ins_.step(corrected);
+  // Bias estimates follow the mean of their Gauss-Markov models (3.3)-(3.4).
+  x_.accel_bias_b *= std::exp(-dt / config_.imu.accel_bias_time_constant_s);
+  x_.gyro_bias_b *= std::exp(-dt / config_.imu.gyro_bias_time_constant_s);
+  propagate_lead(x_.lead, config_.lead, vx_ref_m_per_s_, dt);
+  x_.lead.t_s = x_.wing.t_s;
+
+  pending_dt_s_ += dt;
+  // A period is complete when within a millionth of it (sums of dt round).
+  if (pending_dt_s_ >= period_s_ * (1.0 - 1e-6)) propagate_covariance();
+}
+
+void RelativeNavFilter::propagate_covariance() {
+  if (pending_dt_s_ <= 0.0) return;
+  const Vec3 f_ib_n = dv_n_sum_ / pending_dt_s_;
+  Mat24 F;
+  Mat24x18 G;
+  error_dynamics(x_, f_ib_n, config_, F, G);
+  Mat24 Phi;
+  Mat24 Qd;
+  van_loan(F, G, q_psd_, pending_dt_s_, Phi, Qd);
+  Mat24 PhiP;
+  PhiP.noalias() = Phi * P_;
+  P_.noalias() = PhiP * Phi.transpose();
+  P_ += Qd;
+  P_ = 0.5 * (P_ + P_.transpose()).eval();
+  pending_dt_s_ = 0.0;
+  dv_n_sum_.setZero();
+  C_e_n_ = C_e_n_at(x_.wing.p_eb_e);
+}
+
+UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
+  propagate_covariance();
+  UpdateResult result;
+  const Mat6x24 Hx = measurement_jacobian(x_, config_.camera);
+  result.innovation = z.pose.boxminus(predicted_measurement());
+  Mat6x24 HP;
+  HP.noalias() = Hx * P_;
+  result.S.noalias() = HP * Hx.transpose();
+  result.S += z.R;
+  result.S = 0.5 * (result.S + result.S.transpose()).eval();
+  const Eigen::LLT<Mat6> llt(result.S);
+  if (llt.info() != Eigen::Success) return result;
+
+  // K = P H^T S^-1 = (S^-1 H P)^T (2.18).
+  const Mat24x6 K = llt.solve(HP).transpose();
+  result.nis = result.innovation.dot(llt.solve(result.innovation));
+  const Vec24 dx = K * result.innovation;
+
+  // Joseph form: P+ = (I - K H) P (I - K H)^T + K R K^T, symmetric and PSD by construction.
+  Mat24 IKH = -K * Hx;
+  IKH.diagonal().array() += 1.0;
+  Mat24 tmp;
+  tmp.noalias() = IKH * P_;
+  P_.noalias() = tmp * IKH.transpose();
+  Mat24x6 KR;
+  KR.noalias() = K * z.R;
+  P_.noalias() += KR * K.transpose();
+  P_ = 0.5 * (P_ + P_.transpose()).eval();
+
+  // Feedback and reset: the estimated error goes into the nominal and the error state's mean
+  // returns to zero. The reset's Jacobian is I to first order (for psi it is
+  // I - [dpsi x] / 2, a correction of the order of the update squared), so P is kept.
+  x_ = boxplus(x_, dx);
+  ins_.set_state(x_.wing);
+  C_e_n_ = C_e_n_at(x_.wing.p_eb_e);
+  result.applied = true;
+  return result;
+}
+
+RelativeNavSolution RelativeNavFilter::state() const {
+  RelativeNavSolution s = relative_solution(x_);
+  const Mat6x24 JW = relative_jacobian_W(x_);
+  const Mat6x24 Jn = relative_jacobian_n(x_);
+  s.cov_W.noalias() = JW * P_ * JW.transpose();
+  s.cov_n.noalias() = Jn * P_ * Jn.transpose();
+  return s;
+}
+
+geo::RelativePose RelativeNavFilter::predicted_measurement() const {
+  return relative_pose(x_.wing, x_.lead, config_.camera);
+}
+
+Mat6 RelativeNavFilter::measurement_covariance_prior() {
+  propagate_covariance();
+  const Mat6x24 Hx = H();
+  Mat6 S;
+  S.noalias() = Hx * P_ * Hx.transpose();
+  return S;
+}
+
+Mat6x24 RelativeNavFilter::H() const { return measurement_jacobian(x_, config_.camera); }
+
+}  // namespace prenav::filter

@@ -1,0 +1,137 @@
+// The EKF given the truth: exact output; configuration loading; covariance hygiene.
+#include <prenav/dynamics/formation.hpp>
+#include <prenav/dynamics/level_flight.hpp>
+#include <prenav/filter/ekf.hpp>
+#include <prenav/io/config.hpp>
+
+#include <Eigen/Eigenvalues>
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <string>
+
+namespace prenav::filter {
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+TEST(FilterEkf, OutputEqualsTruthWhenGivenTruthAndZeroNoise) {
+  // Truth initial state, an error-free IMU at 100 Hz, and the truth relative pose as the
+  // measurement every second: every innovation is the mechanization's own integration error,
+  // so the output must equal the truth to that accuracy. The strapdown reproduces an ideal
+  // IMU to well under a millimetre over 60 s of straight and level flight (ins tests); the
+  // bound below is a millimetre and 1e-6 rad, a thousandth of the 1-sigma pose noise.
+  dynamics::LevelFlightConfig lc;
+  lc.heading_rad = 30.0 * kDeg;
+  lc.duration_s = 70.0;
+  auto lead = std::make_shared<dynamics::LevelFlight>(lc);
+  const dynamics::Formation wing(
+      lead, dynamics::FormationGeometry{},
+      dynamics::FormationSchedule::hold(dynamics::FormationPosition::kPrecontact));
+  FilterConfig config;
+  config.imu = ins::load_imu_preset(PRENAV_SOURCE_DIR "/config/imu/hg1700.yaml");
+  config.lead.vx_ref_m_per_s = lc.speed_m_per_s;
+  NominalState x0;
+  x0.wing = wing.at(0.0).nav_state();
+  x0.lead = lead_state_from(lead->at(0.0).nav_state());
+  RelativeNavFilter f(config, x0);
+
+  geo::RelativePoseMeasurement z;
+  z.R = (Vec6() << 0.01, 0.01, 0.25, 3e-5, 3e-5, 3e-5).finished().asDiagonal();
+  double worst_pos = 0.0;
+  double worst_att = 0.0;
+  for (int k = 1; k <= 6000; ++k) {
+    f.propagate(dynamics::ideal_imu(wing, k * 0.01, 0.01));
+    if (k % 100 != 0) continue;
+    const double t = k * 0.01;
+    NominalState truth;
+    truth.wing = wing.at(t).nav_state();
+    truth.lead = lead_state_from(lead->at(t).nav_state());
+    z.t_s = t;
+    z.pose = relative_pose(truth.wing, truth.lead, config.camera);
+    ASSERT_TRUE(f.update(z).applied);
+    const RelativeNavSolution s = f.state();
+    const RelativeNavSolution st = relative_solution(truth);
+    worst_pos = std::max(worst_pos, (s.p_LW_W_m - st.p_LW_W_m).norm());
+    worst_pos = std::max(worst_pos, (s.p_LW_n_m - st.p_LW_n_m).norm());
+    worst_att = std::max(worst_att, geo::log_so3(s.C_L_W * st.C_L_W.transpose()).norm());
+    worst_att = std::max(worst_att, geo::log_so3(s.C_L_n * st.C_L_n.transpose()).norm());
+  }
+  EXPECT_LT(worst_pos, 1e-3);
+  EXPECT_LT(worst_att, 1e-6);
+}
+
+TEST(FilterEkf, CovarianceStaysSymmetricPositiveDefinite) {
+  // Many tight updates (R a hundredth of the default) drive P toward the rank-deficient
+  // limit; Joseph form and symmetrisation must keep it symmetric with positive eigenvalues.
+  dynamics::LevelFlightConfig lc;
+  lc.duration_s = 40.0;
+  auto lead = std::make_shared<dynamics::LevelFlight>(lc);
+  const dynamics::Formation wing(
+      lead, dynamics::FormationGeometry{},
+      dynamics::FormationSchedule::hold(dynamics::FormationPosition::kPrecontact));
+  FilterConfig config;
+  config.imu = ins::load_imu_preset(PRENAV_SOURCE_DIR "/config/imu/h764g.yaml");
+  NominalState x0;
+  x0.wing = wing.at(0.0).nav_state();
+  x0.lead = lead_state_from(lead->at(0.0).nav_state());
+  RelativeNavFilter f(config, x0);
+  geo::RelativePoseMeasurement z;
+  z.R = (Vec6() << 1e-4, 1e-4, 1e-3, 1e-8, 1e-8, 1e-8).finished().asDiagonal();
+  const double dt = config.imu.sample_interval_s;
+  for (int k = 1; k <= 256 * 30; ++k) {
+    f.propagate(dynamics::ideal_imu(wing, k * dt, dt));
+    if (k % 64 == 0) {
+      z.pose = f.predicted_measurement();
+      ASSERT_TRUE(f.update(z).applied);
+    }
+  }
+  const Mat24& P = f.covariance();
+  EXPECT_EQ((P - P.transpose()).cwiseAbs().maxCoeff(), 0.0);
+  // Eigenvalues of the correlation matrix (units differ by 1e9 between states).
+  const Vec24 d = P.diagonal().cwiseSqrt();
+  const Mat24 C = d.cwiseInverse().asDiagonal() * P * d.cwiseInverse().asDiagonal();
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Mat24>(C).eigenvalues().minCoeff(), 0.0);
+}
+
+TEST(FilterEkf, DefaultConfigFileMatchesTheStructDefaults) {
+  const FilterConfig c = load_filter_config_file(PRENAV_SOURCE_DIR "/config/filter.yaml");
+  const FilterConfig d;
+  EXPECT_DOUBLE_EQ(c.filter_rate_hz, d.filter_rate_hz);
+  EXPECT_EQ(c.imu.name, "HG-1700");
+  EXPECT_LT((c.camera.C_W_c - d.camera.C_W_c).norm(), 1e-15);
+  EXPECT_LT((c.camera.p_c_W_m - d.camera.p_c_W_m).norm(), 1e-15);
+  EXPECT_DOUBLE_EQ(c.lead.tau_vx_s, d.lead.tau_vx_s);
+  EXPECT_DOUBLE_EQ(c.lead.sigma_vx_m_per_s, d.lead.sigma_vx_m_per_s);
+  EXPECT_DOUBLE_EQ(c.lead.psd_vy_m2_per_s3, d.lead.psd_vy_m2_per_s3);
+  EXPECT_DOUBLE_EQ(c.lead.psd_vz_m2_per_s3, d.lead.psd_vz_m2_per_s3);
+  EXPECT_NEAR(c.lead.sigma_roll_rad, d.lead.sigma_roll_rad, 1e-15);
+  EXPECT_NEAR(c.lead.sigma_pitch_rad, d.lead.sigma_pitch_rad, 1e-15);
+  EXPECT_DOUBLE_EQ(c.initial.position_m, 5.0);  // Table 4.2
+  EXPECT_DOUBLE_EQ(c.initial.velocity_m_per_s, 0.1);
+  EXPECT_NEAR(c.initial.roll_pitch_rad, 1.0 * kDeg, 1e-15);
+  EXPECT_NEAR(c.initial.heading_rad, 5.0 * kDeg, 1e-15);
+}
+
+TEST(FilterEkf, ConfigRejectsUnknownKeysAndBadValues) {
+  const std::string good =
+      "filter_rate_hz: 10\nimu_preset: h764g\n"
+      "camera: {lever_arm_W_m: [5, 0, 0.3], boresight_rpy_deg: [0, 28, 0]}\n"
+      "lead_model: {vx_ref_m_per_s: 0, tau_vx_s: 60, sigma_vx_m_per_s: 0.5,"
+      " psd_vy_m2_per_s3: 0.0025, psd_vz_m2_per_s3: 0.0025, tau_roll_s: 10, sigma_roll_deg: 0.5,"
+      " tau_pitch_s: 10, sigma_pitch_deg: 0.3, g_m_per_s2: 9.80665}\n"
+      "initial_uncertainty: {position_m: 5, velocity_m_per_s: 0.1, roll_pitch_deg: 1,"
+      " heading_deg: 5}\n";
+  const std::vector<std::string> dirs{PRENAV_SOURCE_DIR "/config"};
+  EXPECT_EQ(load_filter_config(io::ConfigNode::load_string(good, "t.yaml"), dirs).imu.name,
+            "H764-G");
+  EXPECT_THROW(load_filter_config(io::ConfigNode::load_string(good + "filter_rat_hz: 5\n", "t"),
+                                  dirs),
+               io::ConfigError);
+  std::string bad = good;
+  bad.replace(bad.find("tau_vx_s: 60"), 12, "tau_vx_s: -1");
+  EXPECT_THROW(load_filter_config(io::ConfigNode::load_string(bad, "t"), dirs), io::ConfigError);
+}
+
+}  // namespace
+}  // namespace prenav::filter
