@@ -22,6 +22,17 @@ option(PRENAV_WERROR "Treat compiler warnings as errors" ${prenav_werror_default
 option(PRENAV_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PRENAV_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
 option(PRENAV_BUILD_APPS "Build the applications" ON)
+option(PRENAV_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(PRENAV_FUZZ "Build the libFuzzer targets of test/fuzz (clang; implies PRENAV_SANITIZE)" OFF)
+if(PRENAV_SANITIZE OR PRENAV_FUZZ)
+  # Every target, the library included: a report in library code is what the tests are for.
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(PRENAV_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 include(GNUInstallDirs)
 
@@ -55,6 +66,9 @@ endif()
 if(PRENAV_BUILD_TESTS)
   enable_testing()
   add_subdirectory(test)
+endif()
+if(PRENAV_FUZZ)
+  add_subdirectory(test/fuzz)
 endif()
 
 # ---- install and export -------------------------------------------------------------

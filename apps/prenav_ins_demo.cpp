@@ -28,9 +28,9 @@ constexpr double kDegPerRad = 180.0 / M_PI;
 
 struct DriftRow {
   double t_s;
-  Vec3 dp_n_m;       // position error, local NED
+  Vec3 dp_n_m;        // position error, local NED
   Vec3 dv_n_m_per_s;  // velocity error, local NED
-  Vec3 datt_deg;     // roll, pitch, yaw error
+  Vec3 datt_deg;      // roll, pitch, yaw error
 };
 
 // Navigation error of `est` against `truth`, resolved in the truth's local NED frame.
@@ -68,14 +68,14 @@ std::vector<DriftRow> fly(const prenav::dynamics::Trajectory& wing,
 void print_table(const std::string& title, const std::vector<DriftRow>& rows) {
   fmt::print("\n{}\n", title);
   fmt::print("{:>6} | {:>9} {:>9} {:>9} | {:>8} {:>8} {:>8} | {:>8} {:>8} {:>8}\n", "t [s]",
-             "dN [m]", "dE [m]", "dD [m]", "dvN[m/s]", "dvE[m/s]", "dvD[m/s]", "roll[deg]",
-             "pitch", "yaw");
+             "dN [m]", "dE [m]", "dD [m]", "dvN[m/s]", "dvE[m/s]", "dvD[m/s]", "roll[deg]", "pitch",
+             "yaw");
   for (const DriftRow& r : rows) {
-    fmt::print("{:6.1f} | {:9.4f} {:9.4f} {:9.4f} | {:8.5f} {:8.5f} {:8.5f} | {:8.5f} {:8.5f} "
-               "{:8.5f}\n",
-               r.t_s, r.dp_n_m.x(), r.dp_n_m.y(), r.dp_n_m.z(), r.dv_n_m_per_s.x(),
-               r.dv_n_m_per_s.y(), r.dv_n_m_per_s.z(), r.datt_deg.x(), r.datt_deg.y(),
-               r.datt_deg.z());
+    fmt::print(
+        "{:6.1f} | {:9.4f} {:9.4f} {:9.4f} | {:8.5f} {:8.5f} {:8.5f} | {:8.5f} {:8.5f} "
+        "{:8.5f}\n",
+        r.t_s, r.dp_n_m.x(), r.dp_n_m.y(), r.dp_n_m.z(), r.dv_n_m_per_s.x(), r.dv_n_m_per_s.y(),
+        r.dv_n_m_per_s.z(), r.datt_deg.x(), r.datt_deg.y(), r.datt_deg.z());
   }
 }
 
@@ -103,13 +103,14 @@ int main(int argc, char** argv) {
     // Truth: tanker straight and level, the wing at pre-contact behind it.
     const auto lead =
         std::make_shared<prenav::dynamics::LevelFlight>(prenav::dynamics::LevelFlightConfig{});
-    const prenav::dynamics::Formation wing(
-        lead, prenav::dynamics::FormationGeometry{},
-        prenav::dynamics::FormationSchedule::hold(prenav::dynamics::FormationPosition::kPrecontact));
+    const prenav::dynamics::Formation wing(lead, prenav::dynamics::FormationGeometry{},
+                                           prenav::dynamics::FormationSchedule::hold(
+                                               prenav::dynamics::FormationPosition::kPrecontact));
 
-    fmt::print("prenav_ins_demo: wing INS free-inertial error at pre-contact, straight and level,\n"
-               "{:.0f} s, true initial state, seed {} (estimate minus truth, local NED)\n",
-               duration_s, seed);
+    fmt::print(
+        "prenav_ins_demo: wing INS free-inertial error at pre-contact, straight and level,\n"
+        "{:.0f} s, true initial state, seed {} (estimate minus truth, local NED)\n",
+        duration_s, seed);
     for (const std::string& grade : grades) {
       const prenav::ins::ImuErrorModel imu = prenav::ins::load_imu_preset(
           prenav::ins::find_imu_preset(grade, {config_dir, PRENAV_CONFIG_INSTALL_DIR}));

@@ -25,6 +25,8 @@ update:
     max_iterations: [8, 6, 5]     # per level, coarse to fine
     blur_sigma_px: [2.0, 1.5, 1.0]
     central_differences: true     # false: 7 tiles per iteration instead of 13
+    start_basin_fd_steps: 8.0     # skip coarse levels a tight (tracking) prior does not need
+    tracking_one_sided: true      # one-sided differences (7 tiles) when starting at full res
     fd_step_position_m: [0.05, 0.05, 0.2]     # at full resolution; a level scales them
     fd_step_attitude_deg: [0.1, 0.1, 0.1]
     lambda0: 0.001

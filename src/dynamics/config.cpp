@@ -77,8 +77,7 @@ FormationConfig read_formation_config(const io::ConfigNode& node) {
     if (g.has("boom_pivot_L_m")) geo.boom_pivot_L_m = g.get_vec3("boom_pivot_L_m");
     geo.boom_length_m = optional_positive(g, "boom_length_m", geo.boom_length_m);
     geo.boom_elevation_rad =
-        optional_in_range(g, "boom_elevation_deg", geo.boom_elevation_rad / kRadPerDeg, 0.0,
-                          90.0) *
+        optional_in_range(g, "boom_elevation_deg", geo.boom_elevation_rad / kRadPerDeg, 0.0, 90.0) *
         kRadPerDeg;
     if (g.has("receptacle_W_m")) geo.receptacle_W_m = g.get_vec3("receptacle_W_m");
     geo.precontact_behind_m =

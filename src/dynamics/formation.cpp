@@ -78,8 +78,8 @@ Formation::Formation(std::shared_ptr<const RigidTrajectory> lead, FormationGeome
   if (!lead_) throw std::invalid_argument("Formation: null lead trajectory");
   if (schedule_.mode == FormationSchedule::Mode::kTransition &&
       !(schedule_.duration_s > 0.0 && std::isfinite(schedule_.duration_s))) {
-    throw std::invalid_argument(fmt::format(
-        "Formation: transition duration must be > 0, got {} s", schedule_.duration_s));
+    throw std::invalid_argument(
+        fmt::format("Formation: transition duration must be > 0, got {} s", schedule_.duration_s));
   }
 }
 

@@ -1,5 +1,4 @@
 #include <prenav/dynamics/level_flight.hpp>
-
 #include <prenav/geo/earth.hpp>
 #include <prenav/geo/wgs84.hpp>
 
@@ -14,8 +13,8 @@ namespace prenav::dynamics {
 namespace {
 
 struct Radii {
-  double R_N_m;       // meridian radius of curvature
-  double R_E_m;       // transverse radius of curvature
+  double R_N_m;        // meridian radius of curvature
+  double R_E_m;        // transverse radius of curvature
   double dR_N_dlat_m;  // d R_N / d lat (m/rad)
   double dR_E_dlat_m;  // d R_E / d lat (m/rad)
 };
@@ -54,8 +53,7 @@ LevelFlight::LevelFlight(const LevelFlightConfig& config) : config_(config) {
         "LevelFlight: |latitude| must be <= 89 deg (rhumb lines spiral into the poles), got {}",
         config.lat_rad / deg));
   }
-  const geo::Vec3 p0_e =
-      geo::lla_to_ecef(geo::Lla{config.lat_rad, config.lon_rad, config.h_m});
+  const geo::Vec3 p0_e = geo::lla_to_ecef(geo::Lla{config.lat_rad, config.lon_rad, config.h_m});
   const double g0 = geo::gravity_e(p0_e).norm();
   turn_rate_rad_per_s_ = g0 * std::tan(config.bank_rad) / config.speed_m_per_s;
 

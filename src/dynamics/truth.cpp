@@ -1,6 +1,5 @@
 #include <prenav/dynamics/rigid_trajectory.hpp>
 #include <prenav/dynamics/truth.hpp>
-
 #include <prenav/geo/earth.hpp>
 
 #include <array>

@@ -2,6 +2,8 @@
 
 #include <prenav/io/config.hpp>
 
+#include <fmt/format.h>
+
 #include <filesystem>
 
 namespace prenav::filter {
@@ -30,6 +32,26 @@ Vec18 FilterConfig::noise_psd() const {
       lead.psd_vx(), lead.psd_vy_m2_per_s3, lead.psd_vz_m2_per_s3, lead.psd_roll(),
       lead.psd_pitch(), 0.0;
   return q;
+}
+
+IntegrityConfig load_integrity_config(const io::ConfigNode& node) {
+  IntegrityConfig c;
+  // The gate must not sit below the mean of chi2(6), 6: more than half of the measurements of
+  // a consistent filter would be refused and it would starve; 1e6 is a gate that is off.
+  c.gate_nis = node.get_in_range("gate_nis", 6.0, 1e6);
+  c.reacquire_after = node.get_int("reacquire_after");
+  if (c.reacquire_after < 1 || c.reacquire_after > 10000) {
+    node.fail("reacquire_after", fmt::format("must be in [1, 10000], got {}", c.reacquire_after));
+  }
+  // A factor below 1 would narrow the search of a filter that has just lost the target.
+  c.reacquire_inflation = node.get_in_range("reacquire_inflation", 1.0, 1e4);
+  c.max_inflation = node.get_in_range("max_inflation", 1.0, 1e8);
+  if (c.max_inflation < c.reacquire_inflation) {
+    node.fail("max_inflation", fmt::format("must be >= reacquire_inflation ({}), got {}",
+                                           c.reacquire_inflation, c.max_inflation));
+  }
+  node.finish();
+  return c;
 }
 
 FilterConfig load_filter_config(const io::ConfigNode& node,
@@ -64,6 +86,14 @@ FilterConfig load_filter_config(const io::ConfigNode& node,
   u.roll_pitch_rad = init.get_in_range("roll_pitch_deg", 1e-9, 90.0) * kRadPerDeg;
   u.heading_rad = init.get_in_range("heading_deg", 1e-9, 180.0) * kRadPerDeg;
   init.finish();
+
+  if (node.has("integrity")) {
+    c.integrity = load_integrity_config(node.child("integrity"));
+  } else {
+    // Absent: the defaults. Asking for it still registers the key, so finish() suggests it
+    // for a misspelling ("integrty").
+    (void)node.get_string_or("integrity", "");
+  }
 
   node.finish();
   return c;

@@ -12,8 +12,7 @@ Vec3 lla_to_ecef(const Lla& lla) {
   const double cl = std::cos(lla.lat_rad);
   const double R_E = transverse_radius_m(lla.lat_rad);
   return Vec3((R_E + lla.h_m) * cl * std::cos(lla.lon_rad),
-              (R_E + lla.h_m) * cl * std::sin(lla.lon_rad),
-              (R_E * (1.0 - e2) + lla.h_m) * sl);
+              (R_E + lla.h_m) * cl * std::sin(lla.lon_rad), (R_E * (1.0 - e2) + lla.h_m) * sl);
 }
 
 Lla ecef_to_lla(const Vec3& p_e) {

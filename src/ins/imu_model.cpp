@@ -53,8 +53,8 @@ std::string find_imu_preset(const std::string& name_or_path,
                             const std::vector<std::string>& config_dirs) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  const bool looks_like_path = name_or_path.find('/') != std::string::npos ||
-                               fs::path(name_or_path).extension() == ".yaml";
+  const bool looks_like_path =
+      name_or_path.find('/') != std::string::npos || fs::path(name_or_path).extension() == ".yaml";
   if (looks_like_path || fs::is_regular_file(name_or_path, ec)) return name_or_path;
 
   std::vector<fs::path> dirs;
@@ -76,8 +76,7 @@ std::string find_imu_preset(const std::string& name_or_path,
   std::string known;
   for (const auto& a : available) known += (known.empty() ? "" : ", ") + a;
   throw std::runtime_error(fmt::format("IMU preset '{}' not found; searched:{}\navailable: {}",
-                                       name_or_path, searched,
-                                       known.empty() ? "(none)" : known));
+                                       name_or_path, searched, known.empty() ? "(none)" : known));
 }
 
 }  // namespace prenav::ins

@@ -40,8 +40,8 @@ ImuSample ImuSimulator::corrupt(const ImuSample& ideal) {
                        gyro_bias_.value()[i] * dt + gyro_noise_std * normal_(rng_);
   }
   for (int i = 0; i < 3; ++i) {
-    m.dv_ib_b[i] = (1.0 + accel_scale_factor_[i]) * ideal.dv_ib_b[i] +
-                   accel_bias_.value()[i] * dt + accel_noise_std * normal_(rng_);
+    m.dv_ib_b[i] = (1.0 + accel_scale_factor_[i]) * ideal.dv_ib_b[i] + accel_bias_.value()[i] * dt +
+                   accel_noise_std * normal_(rng_);
   }
   return m;
 }

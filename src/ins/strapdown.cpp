@@ -1,7 +1,6 @@
-#include <prenav/ins/strapdown.hpp>
-
 #include <prenav/geo/earth.hpp>
 #include <prenav/geo/rotation.hpp>
+#include <prenav/ins/strapdown.hpp>
 
 #include <cmath>
 #include <stdexcept>
@@ -26,8 +25,8 @@ bool contiguous(const StrapdownHistory& history, const ImuSample& imu) {
 // (omega dt)^2 f dt / 6 per step that grows into millimetres in a minute of manoeuvring.
 Eigen::Vector3d rotation_correction(const Eigen::Vector3d& dtheta, const Eigen::Vector3d& dv) {
   const double th2 = dtheta.squaredNorm();
-  double a;  // (1 - cos th)/th^2
-  double b;  // (1 - sin(th)/th)/th^2
+  double a;          // (1 - cos th)/th^2
+  double b;          // (1 - sin(th)/th)/th^2
   if (th2 < 1e-4) {  // series; the dropped th^6 terms are < 1e-15 relative
     a = 0.5 - th2 / 24.0 + th2 * th2 / 720.0;
     b = 1.0 / 6.0 - th2 / 120.0 + th2 * th2 / 5040.0;

@@ -253,6 +253,9 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
       }
     }
     gn.central_differences = g.get_bool_or("central_differences", gn.central_differences);
+    if (g.has("start_basin_fd_steps"))
+      gn.start_basin_fd_steps = g.get_nonnegative("start_basin_fd_steps");
+    gn.tracking_one_sided = g.get_bool_or("tracking_one_sided", gn.tracking_one_sided);
     if (g.has("max_iterations")) {
       const Eigen::VectorXd it =
           g.get_vector("max_iterations", static_cast<int>(gn.downscales.size()));
@@ -448,6 +451,27 @@ UpdateResult thesis_search(const Context& ctx, PoseRenderer& renderer, UpdateRes
 
 // ---- Gauss-Newton / Levenberg-Marquardt on the per-pixel residuals -------------------
 
+// The first level the search needs (see GaussNewtonConfig::start_basin_fd_steps): the finest
+// whose basin, start_basin_fd_steps difference steps of that level, holds the prior's sigmas.
+std::size_t gauss_newton_start_level(const GaussNewtonConfig& gn, const Mat6& P_pivot,
+                                     const std::vector<PoseRenderer*>& levels) {
+  if (!(gn.start_basin_fd_steps > 0.0)) return 0;
+  const double spread =
+      (P_pivot.diagonal().cwiseSqrt().array() / gn.fd_step.array()).maxCoeff();
+  for (std::size_t li = levels.size(); li-- > 0;) {
+    if (spread <= gn.start_basin_fd_steps * levels[li]->downscale()) return li;
+  }
+  return 0;
+}
+
+// A feature image as a row of pixels (the feature images are continuous CV_32F).
+Eigen::Map<const Eigen::RowVectorXf> pixels(const cv::Mat& m) {
+  if (!m.isContinuous() || m.type() != CV_32F) {
+    throw std::logic_error("gauss_newton: feature images must be continuous CV_32F");
+  }
+  return {m.ptr<float>(), static_cast<Eigen::Index>(m.total())};
+}
+
 UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRenderer*>& levels,
                                  UpdateResult r) {
   const GaussNewtonConfig& gn = ctx.cfg.gauss_newton;
@@ -458,15 +482,20 @@ UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRende
   double c_final = 0.0;
   int n_final = 0;
   bool first = true;
-  for (std::size_t li = 0; li < levels.size(); ++li) {
+  const std::size_t start = gauss_newton_start_level(gn, ctx.P, levels);
+  // One-sided differences: configured, or tracking (the prior needs no coarse level).
+  const bool one_sided =
+      !gn.central_differences || (gn.tracking_one_sided && start + 1 == levels.size());
+  Eigen::Matrix<float, kDof, Eigen::Dynamic> J;  // rows: d(feature)/d(delta_k), per pixel
+  for (std::size_t li = start; li < levels.size(); ++li) {
     PoseRenderer& renderer = *levels[li];
     const cv::Size size = renderer.tile_size();
     const int n_pixels = size.area();
     metric.blur_sigma_px = gn.blur_sigma_px[li];
     const vision::FeatureImage ref = reference_feature(ctx.frame_gray, size, metric);
     const Vec6 h = gn.fd_step * static_cast<double>(renderer.downscale());
-    const bool one_sided = !gn.central_differences;
     const bool last_level = li + 1 == levels.size();
+    J.resize(kDof, n_pixels);
 
     double lambda = gn.lambda0;
     bool have_model = false;
@@ -514,29 +543,32 @@ UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRende
       x_acc = x;
       c_acc = c0;
       lambda = std::max(lambda * 0.1, 1e-7);
-      // Residual and central-difference Jacobian, column by column (one-sided where a
-      // perturbed tile is empty; a zero column when both are).
-      const cv::Mat r0 = f[0].data - ref.data;
-      cv::Mat J[kDof];
+      // Residual and difference Jacobian, row by row (one-sided where a perturbed tile is
+      // empty; a zero row when both are); J J^T and J r in one product each.
+      const auto f0 = pixels(f[0].data);
       for (int k = 0; k < kDof; ++k) {
         const vision::FeatureImage& fp = one_sided ? f[1 + k] : f[1 + 2 * k];
         const vision::FeatureImage& fm = one_sided ? f[0] : f[2 + 2 * k];
+        const auto hk = static_cast<float>(h(k));
         if (one_sided) {
-          J[k] = fp.empty ? cv::Mat::zeros(size, CV_32F) : (fp.data - f[0].data) * (1.0 / h(k));
+          if (fp.empty) {
+            J.row(k).setZero();
+          } else {
+            J.row(k) = (pixels(fp.data) - f0) * (1.0f / hk);
+          }
         } else if (!fp.empty && !fm.empty) {
-          J[k] = (fp.data - fm.data) * (0.5 / h(k));
+          J.row(k) = (pixels(fp.data) - pixels(fm.data)) * (0.5f / hk);
         } else if (!fp.empty) {
-          J[k] = (fp.data - f[0].data) * (1.0 / h(k));
+          J.row(k) = (pixels(fp.data) - f0) * (1.0f / hk);
         } else if (!fm.empty) {
-          J[k] = (f[0].data - fm.data) * (1.0 / h(k));
+          J.row(k) = (f0 - pixels(fm.data)) * (1.0f / hk);
         } else {
-          J[k] = cv::Mat::zeros(size, CV_32F);
+          J.row(k).setZero();
         }
       }
-      for (int j = 0; j < kDof; ++j) {
-        g(j) = J[j].dot(r0);
-        for (int k = j; k < kDof; ++k) A(j, k) = A(k, j) = J[j].dot(J[k]);
-      }
+      const Eigen::RowVectorXf r0 = f0 - pixels(ref.data);
+      A = (J * J.transpose()).cast<double>();
+      g = (J * r0.transpose()).cast<double>();
       have_model = true;
       const Vec6 step = solve();
       last_step_in_h = (step.cwiseAbs().array() / h.array()).maxCoeff();

@@ -29,17 +29,17 @@ io::ConfigNode node(const std::string& text, const std::string& key) {
 }
 
 TEST(DynamicsConfig, ReadsALevelTurnInSi) {
-  const LevelFlightConfig c = read_level_flight_config(node(
-      "trajectory:\n"
-      "  type: level_turn\n"
-      "  lat_deg: 39.78\n"
-      "  lon_deg: -84.05\n"
-      "  alt_m: 7620\n"
-      "  heading_deg: 90\n"
-      "  speed_m_per_s: 210\n"
-      "  bank_deg: 20\n"
-      "  duration_s: 300\n",
-      "trajectory"));
+  const LevelFlightConfig c =
+      read_level_flight_config(node("trajectory:\n"
+                                    "  type: level_turn\n"
+                                    "  lat_deg: 39.78\n"
+                                    "  lon_deg: -84.05\n"
+                                    "  alt_m: 7620\n"
+                                    "  heading_deg: 90\n"
+                                    "  speed_m_per_s: 210\n"
+                                    "  bank_deg: 20\n"
+                                    "  duration_s: 300\n",
+                                    "trajectory"));
   EXPECT_DOUBLE_EQ(c.lat_rad, 39.78 * kDeg);
   EXPECT_DOUBLE_EQ(c.lon_rad, -84.05 * kDeg);
   EXPECT_DOUBLE_EQ(c.h_m, 7620.0);
@@ -69,16 +69,16 @@ TEST(DynamicsConfig, StraightLevelHasNoBank) {
 
 TEST(DynamicsConfig, MisspeltTrajectoryKeyIsRejectedWithASuggestion) {
   const io::ConfigError e = expect_error([] {
-    read_level_flight_config(node(
-        "trajectory:\n"
-        "  type: straight_level\n"
-        "  lat_deg: 0\n"
-        "  lon_deg: 0\n"
-        "  alt_m: 1000\n"
-        "  heading_deg: 0\n"
-        "  speed_m_per_s: 100\n"
-        "  duraton_s: 60\n",
-        "trajectory"));
+    read_level_flight_config(
+        node("trajectory:\n"
+             "  type: straight_level\n"
+             "  lat_deg: 0\n"
+             "  lon_deg: 0\n"
+             "  alt_m: 1000\n"
+             "  heading_deg: 0\n"
+             "  speed_m_per_s: 100\n"
+             "  duraton_s: 60\n",
+             "trajectory"));
   });
   EXPECT_EQ(e.file(), "d.yaml");
   EXPECT_EQ(e.line(), 8);
@@ -87,31 +87,30 @@ TEST(DynamicsConfig, MisspeltTrajectoryKeyIsRejectedWithASuggestion) {
 }
 
 TEST(DynamicsConfig, BadTypeAndOutOfRangeValuesAreRejected) {
-  const io::ConfigError type = expect_error([] {
-    read_level_flight_config(node("trajectory:\n  type: loop\n", "trajectory"));
-  });
+  const io::ConfigError type = expect_error(
+      [] { read_level_flight_config(node("trajectory:\n  type: loop\n", "trajectory")); });
   EXPECT_EQ(type.key(), "trajectory.type");
   const io::ConfigError lat = expect_error([] {
-    read_level_flight_config(node(
-        "trajectory:\n  type: straight_level\n  lat_deg: 95\n", "trajectory"));
+    read_level_flight_config(
+        node("trajectory:\n  type: straight_level\n  lat_deg: 95\n", "trajectory"));
   });
   EXPECT_EQ(lat.key(), "trajectory.lat_deg");
   EXPECT_EQ(lat.line(), 3);
 }
 
 TEST(DynamicsConfig, ReadsATransitionAndGeometry) {
-  const FormationConfig c = read_formation_config(node(
-      "formation:\n"
-      "  mode: transition\n"
-      "  t_start_s: 10\n"
-      "  duration_s: 25\n"
-      "  from: precontact\n"
-      "  to: contact\n"
-      "  geometry:\n"
-      "    boom_length_m: 14\n"
-      "    boom_elevation_deg: 25\n"
-      "    receptacle_W_m: [3, 0, -1]\n",
-      "formation"));
+  const FormationConfig c =
+      read_formation_config(node("formation:\n"
+                                 "  mode: transition\n"
+                                 "  t_start_s: 10\n"
+                                 "  duration_s: 25\n"
+                                 "  from: precontact\n"
+                                 "  to: contact\n"
+                                 "  geometry:\n"
+                                 "    boom_length_m: 14\n"
+                                 "    boom_elevation_deg: 25\n"
+                                 "    receptacle_W_m: [3, 0, -1]\n",
+                                 "formation"));
   EXPECT_EQ(c.schedule.mode, FormationSchedule::Mode::kTransition);
   EXPECT_DOUBLE_EQ(c.schedule.t_start_s, 10.0);
   EXPECT_DOUBLE_EQ(c.schedule.duration_s, 25.0);
@@ -138,23 +137,23 @@ TEST(DynamicsConfig, HoldModeReadsAndRejectsTransitionKeys) {
 
 TEST(DynamicsConfig, BadFormationKeysAreRejected) {
   const io::ConfigError geometry_key = expect_error([] {
-    read_formation_config(node(
-        "formation:\n  mode: contact\n  geometry:\n    boom_lenght_m: 12\n", "formation"));
+    read_formation_config(
+        node("formation:\n  mode: contact\n  geometry:\n    boom_lenght_m: 12\n", "formation"));
   });
   EXPECT_EQ(geometry_key.key(), "formation.geometry.boom_lenght_m");
   EXPECT_NE(std::string(geometry_key.what()).find("boom_length_m"), std::string::npos);
   const io::ConfigError same = expect_error([] {
-    read_formation_config(node(
-        "formation:\n  mode: transition\n  t_start_s: 0\n  duration_s: 5\n"
-        "  from: contact\n  to: contact\n",
-        "formation"));
+    read_formation_config(
+        node("formation:\n  mode: transition\n  t_start_s: 0\n  duration_s: 5\n"
+             "  from: contact\n  to: contact\n",
+             "formation"));
   });
   EXPECT_EQ(same.key(), "formation.to");
   const io::ConfigError duration = expect_error([] {
-    read_formation_config(node(
-        "formation:\n  mode: transition\n  t_start_s: 0\n  duration_s: 0\n"
-        "  from: contact\n  to: precontact\n",
-        "formation"));
+    read_formation_config(
+        node("formation:\n  mode: transition\n  t_start_s: 0\n  duration_s: 0\n"
+             "  from: contact\n  to: precontact\n",
+             "formation"));
   });
   EXPECT_EQ(duration.key(), "formation.duration_s");
   const io::ConfigError mode = expect_error(

@@ -81,8 +81,8 @@ TEST(FormationOffset, TransitionStartsAndEndsAtRestAndIsSmooth) {
   const FormationGeometry g;
   const double t0 = 10.0;
   const double T = 20.0;
-  const FormationSchedule s = FormationSchedule::transition(
-      t0, T, FormationPosition::kPrecontact, FormationPosition::kContact);
+  const FormationSchedule s = FormationSchedule::transition(t0, T, FormationPosition::kPrecontact,
+                                                            FormationPosition::kContact);
   const Eigen::Vector3d r0 = g.wing_origin_L_m(FormationPosition::kPrecontact);
   const Eigen::Vector3d r1 = g.wing_origin_L_m(FormationPosition::kContact);
   const double dr = (r1 - r0).norm();
@@ -178,8 +178,8 @@ TEST(Formation, WingTruthIsSelfConsistentDuringATransitionBehindATurningLead) {
   const double d3 = dr * kS3 / (T * T * T);
   const double d4 = dr * kS4 / (T * T * T * T);
   const double jerk = 2 * (V * w * w + w * w * w * r + 3 * w * w * d1 + 3 * w * d2 + d3);
-  const double snap = 2 * (V * w * w * w + w * w * w * w * r + 4 * w * w * w * d1 +
-                           6 * w * w * d2 + 4 * w * d3 + d4);
+  const double snap = 2 * (V * w * w * w + w * w * w * w * r + 4 * w * w * w * d1 + 6 * w * w * d2 +
+                           4 * w * d3 + d4);
   const double h = 0.01;
   for (double t : {5.0, t0 + 0.3, t0 + 7.0, t0 + 10.0, t0 + 19.9, 45.0}) {
     const RigidMotion m = wing.motion(t);
@@ -218,8 +218,7 @@ TEST(Formation, WingFeelsADifferentSpecificForceThanTheTurningLead) {
 }
 
 TEST(Formation, RejectsANullLeadAndAnEmptyTransition) {
-  EXPECT_THROW(Formation(nullptr, FormationGeometry{}, FormationSchedule{}),
-               std::invalid_argument);
+  EXPECT_THROW(Formation(nullptr, FormationGeometry{}, FormationSchedule{}), std::invalid_argument);
   EXPECT_THROW(Formation(turning_lead(), FormationGeometry{},
                          FormationSchedule::transition(1.0, 0.0, FormationPosition::kPrecontact,
                                                        FormationPosition::kContact)),

@@ -68,8 +68,7 @@ void expect_self_consistent(const LevelFlight& f, double t_s) {
   EXPECT_LT((omega_eb_b - m.omega_eb_b).norm(), 1e-18 + 4 * kEps * m.truth.omega_ib_b.norm());
   const Eigen::Matrix3d C_dot_num = (mp.truth.C_b_e - mm.truth.C_b_e) / (2 * h);
   const Eigen::Matrix3d C_dot = m.truth.C_b_e * geo::skew(omega_eb_b);
-  EXPECT_LT((C_dot_num - C_dot).norm(), h * h / 6 * 2 * w * w * w + 8 * kEps / h)
-      << "t = " << t_s;
+  EXPECT_LT((C_dot_num - C_dot).norm(), h * h / 6 * 2 * w * w * w + 8 * kEps / h) << "t = " << t_s;
 
   // omega_dot_eb_b: omega_eb_b's transport part (~V/R) turns at <= w in b.
   const Eigen::Vector3d wdot_num = (mp.omega_eb_b - mm.omega_eb_b) / (2 * h);

@@ -78,10 +78,12 @@ TEST(Earth, NedFrameAxes) {
   EXPECT_NEAR((C.col(2) + up.normalized()).norm(), 0.0, 1e-9);
   // North is d p / d lat scaled by the meridian radius; East by the transverse radius.
   const double d = 1e-7;
-  const Vec3 dn = (lla_to_ecef(Lla{lat + d, lon, 0.0}) - lla_to_ecef(Lla{lat - d, lon, 0.0})) / (2 * d);
+  const Vec3 dn =
+      (lla_to_ecef(Lla{lat + d, lon, 0.0}) - lla_to_ecef(Lla{lat - d, lon, 0.0})) / (2 * d);
   EXPECT_NEAR(dn.norm(), meridian_radius_m(lat), 1e-2);
   EXPECT_NEAR((dn.normalized() - C.col(0)).norm(), 0.0, 1e-8);
-  const Vec3 de = (lla_to_ecef(Lla{lat, lon + d, 0.0}) - lla_to_ecef(Lla{lat, lon - d, 0.0})) / (2 * d);
+  const Vec3 de =
+      (lla_to_ecef(Lla{lat, lon + d, 0.0}) - lla_to_ecef(Lla{lat, lon - d, 0.0})) / (2 * d);
   EXPECT_NEAR(de.norm(), transverse_radius_m(lat) * std::cos(lat), 1e-2);
   EXPECT_NEAR((de.normalized() - C.col(1)).norm(), 0.0, 1e-8);
 }

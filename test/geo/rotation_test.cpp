@@ -34,8 +34,8 @@ TEST(Rotation, ExpLogRoundTripIncludingSmallAndNearPi) {
     for (int i = 0; i < 200; ++i) {
       const Vec3 phi = random_vec(rng, scale);
       // Relative accuracy near zero: a rotation vector of 1e-12 rad comes back to ~1e-28.
-      EXPECT_NEAR((log_so3(exp_so3(phi)) - phi).norm(), 0.0, 1e-14 * std::max(1.0, scale) *
-                                                                  std::min(1.0, scale * 1e3))
+      EXPECT_NEAR((log_so3(exp_so3(phi)) - phi).norm(), 0.0,
+                  1e-14 * std::max(1.0, scale) * std::min(1.0, scale * 1e3))
           << scale;
     }
   }

@@ -76,8 +76,7 @@ TEST(InsImuModel, ContinuousNoiseDensitiesForTheFilter) {
   EXPECT_DOUBLE_EQ(m.gyro_noise_psd(), m.gyro_arw_rad_per_sqrt_s * m.gyro_arw_rad_per_sqrt_s);
   EXPECT_DOUBLE_EQ(m.accel_noise_psd(), 0.0095 * 0.0095);
   // 2 sigma^2 / tau: the PSD whose Gauss-Markov process has stationary variance sigma^2.
-  EXPECT_DOUBLE_EQ(m.gyro_bias_driving_psd(),
-                   2.0 * std::pow(4.84813681109536e-6, 2) / 3600.0);
+  EXPECT_DOUBLE_EQ(m.gyro_bias_driving_psd(), 2.0 * std::pow(4.84813681109536e-6, 2) / 3600.0);
   EXPECT_DOUBLE_EQ(m.accel_bias_driving_psd(), 2.0 * 0.0098 * 0.0098 / 3600.0);
   const ImuErrorModel ideal = ImuErrorModel::ideal(0.01);
   EXPECT_EQ(ideal.gyro_noise_psd() + ideal.accel_noise_psd() + ideal.gyro_bias_driving_psd() +

@@ -170,15 +170,15 @@ struct Manoeuvre {
   }
   Mat3 C_b_e(double t) const { return C_b_e0 * geo::exp_so3(omega0_b * t) * coning(t); }
   Vec3 p(double t) const {
-    return p0_e + C_n_e0 * Vec3(200.0 * t, 50.0 * std::sin(w_e * t),
-                                10.0 * (1.0 - std::cos(w_d * t)));
+    return p0_e +
+           C_n_e0 * Vec3(200.0 * t, 50.0 * std::sin(w_e * t), 10.0 * (1.0 - std::cos(w_d * t)));
   }
   Vec3 v(double t) const {
     return C_n_e0 * Vec3(200.0, 50.0 * w_e * std::cos(w_e * t), 10.0 * w_d * std::sin(w_d * t));
   }
   Vec3 a(double t) const {
-    return C_n_e0 * Vec3(0.0, -50.0 * w_e * w_e * std::sin(w_e * t),
-                         10.0 * w_d * w_d * std::cos(w_d * t));
+    return C_n_e0 *
+           Vec3(0.0, -50.0 * w_e * w_e * std::sin(w_e * t), 10.0 * w_d * w_d * std::cos(w_d * t));
   }
   Vec3 omega_ib_b(double t) const {
     const Mat3 M = coning(t);

@@ -20,12 +20,12 @@ ConfigError expect_error(F&& f) {
 }
 
 const char* kDoc =
-    "name: test\n"            // line 1
-    "rate_hz: 100\n"          // line 2
-    "imu:\n"                  // line 3
-    "  sigma: -1\n"           // line 4
-    "  tau_s: abc\n"          // line 5
-    "  vec: [1, 2, 3]\n";     // line 6
+    "name: test\n"         // line 1
+    "rate_hz: 100\n"       // line 2
+    "imu:\n"               // line 3
+    "  sigma: -1\n"        // line 4
+    "  tau_s: abc\n"       // line 5
+    "  vec: [1, 2, 3]\n";  // line 6
 
 TEST(Config, ReadsValues) {
   const ConfigNode root = ConfigNode::load_string(kDoc, "t.yaml");

@@ -13,9 +13,9 @@
 #include <prenav/dynamics/rigid_trajectory.hpp>
 #include <prenav/geo/rotation.hpp>
 
-#include <memory>
-
 #include <Eigen/Core>
+
+#include <memory>
 
 namespace prenav::dynamics {
 
@@ -57,8 +57,8 @@ struct FormationSchedule {
   FormationPosition to = FormationPosition::kContact;
 
   static FormationSchedule hold(FormationPosition position);
-  static FormationSchedule transition(double t_start_s, double duration_s,
-                                      FormationPosition from, FormationPosition to);
+  static FormationSchedule transition(double t_start_s, double duration_s, FormationPosition from,
+                                      FormationPosition to);
 };
 
 /// The wing origin offset in L and its first two time derivatives.

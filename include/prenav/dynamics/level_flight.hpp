@@ -16,9 +16,9 @@
 // rotation and transport rate is part of f_ib_b, which is exact for the motion described.
 #include <prenav/dynamics/rigid_trajectory.hpp>
 
-#include <vector>
-
 #include <Eigen/Core>
+
+#include <vector>
 
 namespace prenav::dynamics {
 

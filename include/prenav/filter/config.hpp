@@ -53,11 +53,29 @@ struct InitialUncertainty {
   double heading_rad = 5.0 * 3.14159265358979323846 / 180.0;
 };
 
+/// Measurement integrity (filter/health.hpp): the NIS gate on relative-pose measurements and
+/// the re-acquisition policy after consecutive rejections.
+struct IntegrityConfig {
+  // Reject a measurement whose NIS exceeds this. NIS ~ chi2(6) for a consistent filter;
+  // 22.46 is its 99.9 % point, so one good measurement in a thousand is rejected.
+  double gate_nis = 22.46;
+  // K: after this many consecutive rejected updates (gated, no target, search failed) the
+  // filter is presumed lost and re-acquires.
+  int reacquire_after = 5;
+  // While re-acquiring: the image update's prior H P H^T is multiplied by this (variance
+  // factor; the perturbations widen by its square root), and a measurement the gate rejected
+  // is tried again against lambda H P H^T + R and, if it passes, applied with P inflated by
+  // lambda. Each further K rejections multiply the factor again, up to max_inflation.
+  double reacquire_inflation = 4.0;
+  double max_inflation = 100.0;
+};
+
 struct FilterConfig {
   double filter_rate_hz = 10.0;   // covariance propagation rate (the INS runs at the IMU rate)
   LeadModelConfig lead;
   ins::ImuErrorModel imu;         // wing IMU (3.1)-(3.4); scale factors are not estimated
   InitialUncertainty initial;
+  IntegrityConfig integrity;
   CameraMount camera = CameraMount::from_boresight_rpy(
       Vec3(5.0, 0.0, 0.3), Vec3(0.0, 28.0 * 3.14159265358979323846 / 180.0, 0.0));
 
@@ -67,9 +85,13 @@ struct FilterConfig {
   Vec18 noise_psd() const;
 };
 
+/// Read an `integrity` mapping (every key required; see config/filter.yaml).
+IntegrityConfig load_integrity_config(const io::ConfigNode& node);
+
 /// Read a `filter` mapping (keys: see config/filter.yaml). Its `imu_preset` (a name such as
 /// "hg1700" or a path) is resolved by ins::find_imu_preset in `config_dirs`, so one IMU preset
-/// drives both the simulator and the filter.
+/// drives both the simulator and the filter. The `integrity` mapping is optional (absent:
+/// IntegrityConfig's defaults), so configurations written before it existed still load.
 FilterConfig load_filter_config(const io::ConfigNode& node,
                                 const std::vector<std::string>& config_dirs);
 /// Load a file whose top level has a `filter` mapping; presets are looked up in the file's

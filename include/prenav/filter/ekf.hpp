@@ -46,6 +46,21 @@ class RelativeNavFilter {
   /// A relative-pose update with the measurement's R (Joseph form, feedback, reset).
   UpdateResult update(const geo::RelativePoseMeasurement& z);
 
+  /// What update(z) would see - innovation, S and NIS - without changing the estimate (it
+  /// propagates the covariance to the current time first, like update()). applied is false.
+  /// The NIS gate of filter/health.hpp decides on it before calling update().
+  UpdateResult evaluate(const geo::RelativePoseMeasurement& z);
+
+  /// P <- factor P (factor >= 1): the filter declares itself less certain, e.g. when it
+  /// re-acquires after consecutive rejected measurements (filter/health.hpp).
+  void inflate_covariance(double factor);
+
+  /// How often P had to be repaired to stay symmetric positive definite (it was not after a
+  /// propagation or update step; see enforce_symmetric_pd in filter/health.hpp), and whether
+  /// it is finite (a NaN or an infinity cannot be repaired: the filter has diverged).
+  int covariance_repairs() const { return covariance_repairs_; }
+  bool covariance_finite() const { return covariance_finite_; }
+
   /// Relative position and attitude of the tanker w.r.t. the wing body, in W and in n, with
   /// covariances from P as of covariance_time_s().
   RelativeNavSolution state() const;
@@ -77,6 +92,9 @@ class RelativeNavFilter {
   double pending_dt_s_ = 0.0;
   Vec3 dv_n_sum_ = Vec3::Zero();  // integral of the specific force in n over the pending time
   Mat3 C_e_n_ = Mat3::Identity(); // NED at the wing, refreshed at each covariance step
+  int covariance_repairs_ = 0;
+  bool covariance_finite_ = true;
+  void enforce_covariance();
 };
 
 }  // namespace prenav::filter

@@ -21,8 +21,8 @@ using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 
 struct RelativePose {
-  Vec3 s_c = Vec3::Zero();         // position of the lead's origin, resolved in c (m) (2.42)
-  Mat3 C_L_c = Mat3::Identity();   // lead body -> camera (2.43)
+  Vec3 s_c = Vec3::Zero();        // position of the lead's origin, resolved in c (m) (2.42)
+  Mat3 C_L_c = Mat3::Identity();  // lead body -> camera (2.43)
 
   /// This pose moved by delta = [ds_c; dphi_c].
   RelativePose boxplus(const Vec6& delta) const {

@@ -33,14 +33,14 @@ namespace prenav::ins {
 struct ImuErrorModel {
   std::string name;
   double sample_interval_s = 0.01;
-  double gyro_bias_sigma_rad_per_s = 0.0;         // stationary std of b
-  double gyro_bias_time_constant_s = 3600.0;      // tau_b
-  double gyro_arw_rad_per_sqrt_s = 0.0;           // angular random walk
-  double gyro_scale_factor_sigma = 0.0;           // dimensionless (ppm * 1e-6)
-  double accel_bias_sigma_m_per_s2 = 0.0;         // stationary std of a
-  double accel_bias_time_constant_s = 3600.0;     // tau_a
-  double accel_vrw_m_per_s_per_sqrt_s = 0.0;      // velocity random walk
-  double accel_scale_factor_sigma = 0.0;          // dimensionless
+  double gyro_bias_sigma_rad_per_s = 0.0;      // stationary std of b
+  double gyro_bias_time_constant_s = 3600.0;   // tau_b
+  double gyro_arw_rad_per_sqrt_s = 0.0;        // angular random walk
+  double gyro_scale_factor_sigma = 0.0;        // dimensionless (ppm * 1e-6)
+  double accel_bias_sigma_m_per_s2 = 0.0;      // stationary std of a
+  double accel_bias_time_constant_s = 3600.0;  // tau_a
+  double accel_vrw_m_per_s_per_sqrt_s = 0.0;   // velocity random walk
+  double accel_scale_factor_sigma = 0.0;       // dimensionless
 
   // Continuous-time densities for the filter's process noise Q (two-sided PSDs).
   /// Gyro white noise w_b: ARW^2, rad^2/s.
@@ -52,13 +52,11 @@ struct ImuErrorModel {
   /// Driving noise of (3.4), 2 sigma^2 / tau (keeps the stationary variance at sigma^2),
   /// (rad/s)^2/s.
   double gyro_bias_driving_psd() const {
-    return 2.0 * gyro_bias_sigma_rad_per_s * gyro_bias_sigma_rad_per_s /
-           gyro_bias_time_constant_s;
+    return 2.0 * gyro_bias_sigma_rad_per_s * gyro_bias_sigma_rad_per_s / gyro_bias_time_constant_s;
   }
   /// Driving noise of (3.3), 2 sigma^2 / tau, (m/s^2)^2/s.
   double accel_bias_driving_psd() const {
-    return 2.0 * accel_bias_sigma_m_per_s2 * accel_bias_sigma_m_per_s2 /
-           accel_bias_time_constant_s;
+    return 2.0 * accel_bias_sigma_m_per_s2 * accel_bias_sigma_m_per_s2 / accel_bias_time_constant_s;
   }
 
   /// The error-free IMU (every sigma zero), e.g. to generate ideal samples.

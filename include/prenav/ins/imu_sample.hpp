@@ -9,8 +9,8 @@
 namespace prenav::ins {
 
 struct ImuSample {
-  double t_s = 0.0;                                      // time at the end of the interval
-  double dt_s = 0.0;                                     // interval length
+  double t_s = 0.0;                                       // time at the end of the interval
+  double dt_s = 0.0;                                      // interval length
   Eigen::Vector3d dtheta_ib_b = Eigen::Vector3d::Zero();  // integral of omega_ib_b dt (rad)
   Eigen::Vector3d dv_ib_b = Eigen::Vector3d::Zero();      // integral of f_ib_b dt (m/s)
 

@@ -44,9 +44,9 @@ namespace prenav::ins {
 
 /// What a step keeps from the previous one for the coning, sculling and jerk terms.
 struct StrapdownHistory {
-  bool valid = false;   // false before the first step and after reset()
-  double t_s = 0.0;     // end time of the previous sample
-  double dt_s = 0.0;    // its interval
+  bool valid = false;  // false before the first step and after reset()
+  double t_s = 0.0;    // end time of the previous sample
+  double dt_s = 0.0;   // its interval
   Eigen::Vector3d dtheta_ib_b = Eigen::Vector3d::Zero();  // its angle increment (rad)
   Eigen::Vector3d dv_ib_b = Eigen::Vector3d::Zero();      // its velocity increment (m/s)
   Eigen::Vector3d dv_eb_e = Eigen::Vector3d::Zero();      // the total velocity change it made

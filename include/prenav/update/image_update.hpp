@@ -71,6 +71,17 @@ struct GaussNewtonConfig {
   // convergence; the finest level keeps the thesis's 1 px.
   std::vector<double> blur_sigma_px{2.0, 1.5, 1.0};
   bool central_differences = true;  // false: one-sided, 7 tiles per iteration instead of 13
+  // The coarsest level the prior needs: a level of downscale d is skipped when the prior's
+  // largest sigma (pivot coordinates) is within start_basin_fd_steps * d full-resolution
+  // difference steps of the prediction on every axis (the finer level's basin already holds
+  // it). The difference steps are a fraction of a full-resolution pixel, so this is a
+  // pixel-scale test: a tracking prior of centimetres starts at full resolution. 0: always
+  // start at the coarsest level.
+  double start_basin_fd_steps = 8.0;
+  // When the search starts at the finest level (tracking, see above): one-sided differences,
+  // 7 tiles per iteration. Near the minimum their O(h) Jacobian bias only slows convergence
+  // a little; the fixed point (J^T r = 0 with r -> 0 on a clean frame) is unchanged.
+  bool tracking_one_sided = true;
   // Central-difference steps at full resolution [m m m rad rad rad]; a level of downscale d
   // uses d times these (one step moves edges by a fraction of that level's pixel).
   geo::Vec6 fd_step =
