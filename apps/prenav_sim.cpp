@@ -1,0 +1,242 @@
+// prenav_sim: Monte Carlo simulation of vision-aided relative navigation (thesis section 4.2).
+//
+//   prenav_sim [CONFIG.yaml] [--runs N] [--seed S] [--out DIR] [--threads T] [--shard I/N]
+//   prenav_sim --merge DIR... [--out DIR]
+//
+// Per run DIR/runs/run_NNNN.csv (written as soon as the run finishes), then DIR/summary.json
+// and the plots DIR/plots/*.png (scripts/plot_sim.py, matplotlib). Exit status: 0 done,
+// 2 bad input (a config error names file:line:key), 1 a failure while running.
+#include <prenav/io/config.hpp>
+#include <prenav/sim/monte_carlo.hpp>
+#include <prenav/sim/progress.hpp>
+#include <prenav/sim/scenario.hpp>
+#include <prenav/sim/summary.hpp>
+
+#include <CLI/CLI.hpp>
+#include <fmt/core.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr int kBadInput = 2;
+
+std::vector<std::string> config_dirs() {
+  std::vector<std::string> dirs;
+  if (const char* env = std::getenv("PRENAV_CONFIG_DIR"); env != nullptr && *env != '\0') {
+    dirs.emplace_back(env);
+  }
+  dirs.emplace_back(std::string(PRENAV_SOURCE_DIR) + "/config");
+  dirs.emplace_back(PRENAV_CONFIG_INSTALL_DIR);
+  return dirs;
+}
+
+std::optional<std::string> find_default_scenario() {
+  for (const std::string& d : config_dirs()) {
+    const fs::path p = fs::path(d) / "scenarios" / "precontact_nav.yaml";
+    if (fs::exists(p)) return p.string();
+  }
+  return std::nullopt;
+}
+
+std::string shell_quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// The plots come from matplotlib in scripts/plot_sim.py, run by the Debian interpreter that
+// install-deps.sh gave python3-matplotlib.
+void make_plots(const std::string& out_dir, const std::string& script) {
+  if (!fs::exists(script)) {
+    fmt::print(stderr, "prenav_sim: no plot script at {}; plots skipped\n", script);
+    return;
+  }
+  const std::string cmd = "/usr/bin/python3 " + shell_quote(script) + " " + shell_quote(out_dir);
+  if (std::system(cmd.c_str()) != 0) {
+    fmt::print(stderr, "prenav_sim: plotting failed ({}); the CSV and JSON results stand\n", cmd);
+  }
+}
+
+void print_summary(const json& s) {
+  const auto v3 = [&](const json& a) {
+    return fmt::format("[{:.3f}, {:.3f}, {:.3f}]", a[0].get<double>(), a[1].get<double>(),
+                       a[2].get<double>());
+  };
+  fmt::print("{}: {} runs, sensor {}, IMU {}\n", s["scenario"].get<std::string>(),
+             s["runs"].get<int>(), s["sensor"].get<std::string>(), s["imu"].get<std::string>());
+  fmt::print("  position error RMS (W, m)   {}\n", v3(s["position_error_m"]["rms"]));
+  fmt::print("  max |ensemble mean| (m)     {}\n", v3(s["position_error_m"]["max_abs_mean"]));
+  fmt::print("  attitude RMS (deg)          {}\n", v3(s["attitude_error_deg"]["rms"]));
+  const json& n = s["nees"];
+  if (n["mean"].is_number()) {
+    fmt::print("  NEES mean {:.2f} (95% bounds {:.2f} .. {:.2f}), inside at {:.0f}% of epochs\n",
+               n["mean"].get<double>(), n["lower"].get<double>(), n["upper"].get<double>(),
+               100.0 * n["fraction_inside"].get<double>());
+  }
+  const json& l = s["update_latency_ms"];
+  if (l["median"].is_number()) {
+    fmt::print("  update latency median {:.1f} ms, p95 {:.1f} ms; updates {}/{} applied\n",
+               l["median"].get<double>(), l["p95"].get<double>(),
+               s["updates"]["applied"].get<int>(), s["updates"]["attempted"].get<int>());
+  }
+  fmt::print("  wall {:.1f} s\n", s["wall_s"].get<double>());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Monte Carlo simulation of vision-aided relative navigation behind a tanker "
+               "(predictive rendering, Weaver 2009 section 4.2)"};
+  std::string config;
+  std::optional<int> runs;
+  std::optional<long> seed;
+  std::string out;
+  int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::string shard_text;
+  std::vector<std::string> merge_dirs;
+  bool no_plots = false;
+  std::string plot_script = std::string(PRENAV_SOURCE_DIR) + "/scripts/plot_sim.py";
+  app.add_option("config", config, "scenario YAML (default: config/scenarios/precontact_nav.yaml)");
+  app.add_option("--runs", runs, "Monte Carlo runs (default: the scenario's, 30)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--seed", seed, "ensemble seed (default: the scenario's)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--out", out, "output folder (default: sim_out/<scenario>)");
+  app.add_option("--threads", threads, "runs in parallel (default: the CPU count)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--shard", shard_text, "run only shard I of N (0 <= I < N): runs r, r % N == I");
+  app.add_option("--merge", merge_dirs, "join the shard output folders into one summary")
+      ->expected(1, -1);
+  app.add_flag("--no-plots", no_plots, "skip the PNG plots");
+  app.add_option("--plot-script", plot_script, "the matplotlib script that draws the plots");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return kBadInput;
+  }
+
+  // ---- merge ------------------------------------------------------------------------------
+  if (!merge_dirs.empty()) {
+    if (!config.empty() || !shard_text.empty() || runs || seed) {
+      fmt::print(stderr, "prenav_sim: --merge takes only shard folders (and --out)\n");
+      return kBadInput;
+    }
+    try {
+      std::vector<prenav::sim::RunResult> all;
+      const json summary = prenav::sim::merge_shards(merge_dirs, &all);
+      if (out.empty()) out = "sim_out/" + summary["scenario"].get<std::string>() + "_merged";
+      fs::create_directories(fs::path(out) / "runs");
+      for (const auto& r : all) {
+        prenav::sim::write_run_csv((fs::path(out) / "runs" / prenav::sim::run_file_name(r.run_index)).string(),
+                                   summary["scenario"].get<std::string>(), r);
+      }
+      prenav::sim::write_json((fs::path(out) / "summary.json").string(), summary);
+      print_summary(summary);
+      if (!no_plots) make_plots(out, plot_script);
+      fmt::print("merged {} shard folders into {}\n", merge_dirs.size(), out);
+    } catch (const std::exception& e) {
+      fmt::print(stderr, "prenav_sim: --merge: {}\n", e.what());
+      return kBadInput;
+    }
+    return 0;
+  }
+
+  // ---- the scenario -----------------------------------------------------------------------
+  if (config.empty()) {
+    const auto found = find_default_scenario();
+    if (!found) {
+      fmt::print(stderr, "prenav_sim: no CONFIG given and no scenarios/precontact_nav.yaml in the "
+                         "config folders ($PRENAV_CONFIG_DIR, {}/config, {})\n",
+                 PRENAV_SOURCE_DIR, PRENAV_CONFIG_INSTALL_DIR);
+      return kBadInput;
+    }
+    config = *found;
+  }
+  prenav::sim::Scenario scenario;
+  try {
+    scenario = prenav::sim::read_scenario(config, config_dirs());
+  } catch (const prenav::io::ConfigError& e) {
+    fmt::print(stderr, "prenav_sim: {}\n", e.what());
+    return kBadInput;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "prenav_sim: {}: {}\n", config, e.what());
+    return kBadInput;
+  }
+  if (runs) scenario.runs = *runs;
+  if (seed) scenario.seed = static_cast<std::uint64_t>(*seed);
+
+  std::vector<int> indices;
+  prenav::sim::EnsembleInfo info = prenav::sim::EnsembleInfo::of(scenario);
+  try {
+    int shard = 0, shards = 1;
+    if (!shard_text.empty()) {
+      const auto slash = shard_text.find('/');
+      std::size_t used1 = 0, used2 = 0;
+      if (slash == std::string::npos) throw std::invalid_argument("no '/'");
+      shard = std::stoi(shard_text.substr(0, slash), &used1);
+      shards = std::stoi(shard_text.substr(slash + 1), &used2);
+      if (used1 != slash || used2 != shard_text.size() - slash - 1) throw std::invalid_argument("junk");
+      info.shard = shard_text;
+    }
+    indices = prenav::sim::shard_runs(scenario.runs, shard, shards);
+  } catch (const std::exception&) {
+    fmt::print(stderr, "prenav_sim: --shard: expected I/N with 0 <= I < N, got '{}'\n", shard_text);
+    return kBadInput;
+  }
+  if (indices.empty()) {
+    fmt::print(stderr, "prenav_sim: shard {} of {} runs holds no run\n", shard_text, scenario.runs);
+    return kBadInput;
+  }
+  if (out.empty()) out = "sim_out/" + scenario.name;
+
+  // ---- run ---------------------------------------------------------------------------------
+  // Each run thread renders on its own core: Mesa's llvmpipe would otherwise start a raster
+  // thread per core for every thread's contexts and oversubscribe the CPU (unless the user
+  // chose LP_NUM_THREADS).
+  if (threads > 1 && std::getenv("LP_NUM_THREADS") == nullptr) setenv("LP_NUM_THREADS", "1", 0);
+  const auto t_start = std::chrono::steady_clock::now();
+  try {
+    fs::create_directories(fs::path(out) / "runs");
+    fmt::print("prenav_sim: {} ({}), {} of {} runs, seed {}, {} thread(s) -> {}\n", scenario.name,
+               config, indices.size(), scenario.runs, scenario.seed, threads, out);
+    const prenav::sim::MonteCarlo mc(scenario);
+    prenav::sim::ProgressBar bar(static_cast<int>(indices.size()));
+    const std::vector<prenav::sim::RunResult> results =
+        mc.run_all(indices, threads, [&](const prenav::sim::RunResult& r) {
+          prenav::sim::write_run_csv(
+              (fs::path(out) / "runs" / prenav::sim::run_file_name(r.run_index)).string(),
+              scenario.name, r);
+          bar.tick();
+        });
+    bar.finish();
+    const double wall_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    const json summary = prenav::sim::summarize(info, results, wall_s);
+    prenav::sim::write_json((fs::path(out) / "summary.json").string(), summary);
+    print_summary(summary);
+  } catch (const prenav::io::ConfigError& e) {
+    // A model sidecar is read when the ensemble starts.
+    fmt::print(stderr, "\nprenav_sim: {}\n", e.what());
+    return kBadInput;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "\nprenav_sim: {} (finished runs are kept in {}/runs)\n", e.what(), out);
+    return 1;
+  }
+  if (!no_plots) make_plots(out, plot_script);
+  return 0;
+}

@@ -1,0 +1,148 @@
+#include <prenav/io/config.hpp>
+#include <prenav/sim/scenario.hpp>
+
+#include <cmath>
+#include <filesystem>
+
+namespace prenav::sim {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+// A 3-vector of non-negative numbers (sigmas), when present.
+geo::Vec3 sigma3_or(const io::ConfigNode& node, const std::string& key, const geo::Vec3& fallback,
+                    double scale) {
+  if (!node.has(key)) return fallback;
+  const geo::Vec3 v = node.get_vec3(key);
+  if (!v.allFinite() || (v.array() < 0.0).any()) node.fail(key, "every component must be >= 0");
+  return v * scale;
+}
+
+std::string resolve(const fs::path& base_dir, const std::string& path) {
+  const fs::path p(path);
+  return (p.is_absolute() ? p : base_dir / p).lexically_normal().string();
+}
+
+std::string model_path(const io::ConfigNode& node, const std::string& key,
+                       const fs::path& base_dir) {
+  const std::string path = resolve(base_dir, node.get_string(key));
+  if (!fs::exists(path)) node.fail(key, "no such model file: " + path);
+  return path;
+}
+
+}  // namespace
+
+const char* sensor_name(SensorKind kind) {
+  switch (kind) {
+    case SensorKind::kNone:
+      return "none";
+    case SensorKind::kSynthetic:
+      return "synthetic";
+    case SensorKind::kImage:
+      return "image";
+  }
+  return "?";
+}
+
+long epoch_step(long k, double rate_hz, double imu_dt_s) {
+  return std::lround(static_cast<double>(k) / (rate_hz * imu_dt_s));
+}
+
+Scenario read_scenario(const std::string& path, const std::vector<std::string>& config_dirs) {
+  const io::ConfigNode root = io::ConfigNode::load_file(path);
+  const fs::path dir = fs::absolute(fs::path(path)).parent_path();
+  Scenario s;
+  s.source_file = path;
+
+  const io::ConfigNode head = root.child("scenario");
+  s.name = head.get_string("name");
+  if (s.name.empty() || s.name.find_first_of("/\\ ") != std::string::npos) {
+    head.fail("name", "must be a non-empty word (it names output files)");
+  }
+  s.description = head.get_string_or("description", "");
+  s.duration_s = head.has("duration_s") ? head.get_in_range("duration_s", 0.1, 36000.0) : 60.0;
+  s.runs = head.get_int_or("runs", 30);
+  if (s.runs < 1) head.fail("runs", "must be >= 1");
+  const int seed = head.get_int_or("seed", 1);
+  if (seed < 0) head.fail("seed", "must be >= 0");
+  s.seed = static_cast<std::uint64_t>(seed);
+  const bool has_log_rate = head.has("log_rate_hz");
+  if (has_log_rate) s.log_rate_hz = head.get_in_range("log_rate_hz", 1e-3, 1000.0);
+  head.finish();
+
+  const io::ConfigNode traj = root.child("trajectory");
+  s.trajectory = dynamics::read_level_flight_config(traj);
+  if (s.trajectory.duration_s < s.duration_s) {
+    traj.fail("duration_s", "the trajectory (" + std::to_string(s.trajectory.duration_s) +
+                                " s) must cover the scenario duration (" +
+                                std::to_string(s.duration_s) + " s)");
+  }
+  s.formation = dynamics::read_formation_config(root.child("formation"));
+
+  std::vector<std::string> dirs{dir.string(), dir.parent_path().string()};
+  dirs.insert(dirs.end(), config_dirs.begin(), config_dirs.end());
+  s.filter = filter::load_filter_config(root.child("filter"), dirs);
+
+  if (root.has("initial_error")) {
+    const io::ConfigNode ie = root.child("initial_error");
+    s.initial_error.lead_position_ned_sigma_m =
+        sigma3_or(ie, "lead_position_ned_sigma_m", geo::Vec3::Zero(), 1.0);
+    s.initial_error.lead_rpy_sigma_rad = sigma3_or(ie, "lead_rpy_sigma_deg", geo::Vec3::Zero(), kDeg);
+    s.initial_error.enlarge_covariance = ie.get_bool_or("enlarge_covariance", true);
+    ie.finish();
+  }
+
+  const io::ConfigNode sensor = root.child("sensor");
+  const std::string type = sensor.get_choice("type", {"image", "synthetic", "none"});
+  s.sensor = type == "image" ? SensorKind::kImage
+             : type == "synthetic" ? SensorKind::kSynthetic
+                                   : SensorKind::kNone;
+  if (sensor.has("rate_hz")) s.sensor_rate_hz = sensor.get_in_range("rate_hz", 1e-3, 100.0);
+  if (s.sensor != SensorKind::kNone && s.sensor_rate_hz * s.filter.imu.sample_interval_s > 0.5) {
+    sensor.fail("rate_hz", "must be below half the IMU rate");
+  }
+  if (!has_log_rate) s.log_rate_hz = s.sensor == SensorKind::kNone ? 1.0 : s.sensor_rate_hz;
+
+  if (sensor.has("synthetic")) {
+    const io::ConfigNode syn = sensor.child("synthetic");
+    s.synthetic.sigma.head<3>() = sigma3_or(syn, "sigma_position_m", s.synthetic.sigma.head<3>(), 1.0);
+    s.synthetic.sigma.tail<3>() =
+        sigma3_or(syn, "sigma_attitude_deg", s.synthetic.sigma.tail<3>() / kDeg, kDeg);
+    if ((s.synthetic.sigma.array() <= 0.0).any()) {
+      syn.fail("sigma_position_m", "every sigma must be > 0 (R must be positive definite)");
+    }
+    syn.finish();
+  } else if (s.sensor == SensorKind::kSynthetic) {
+    sensor.fail("synthetic", "type synthetic needs a 'synthetic' mapping");
+  }
+
+  if (sensor.has("image")) {
+    const io::ConfigNode img = sensor.child("image");
+    ImageSensorConfig& c = s.image;
+    c.model_path = model_path(img, "model", dir);
+    c.truth_model_path = img.has("truth_model") ? model_path(img, "truth_model", dir) : c.model_path;
+    c.renderer = render::RendererConfig::from_config(img.child("renderer"));
+    c.update = img.has("update") ? update::UpdateConfig::from_config(img.child("update"))
+                                 : update::UpdateConfig{};
+    if (img.has("jitter")) {
+      const io::ConfigNode j = img.child("jitter");
+      c.jitter.sigma.head<3>() = sigma3_or(j, "sigma_position_m", geo::Vec3::Zero(), 1.0);
+      c.jitter.sigma.tail<3>() = sigma3_or(j, "sigma_attitude_deg", geo::Vec3::Zero(), kDeg);
+      c.jitter.add_to_R = j.get_bool_or("add_to_R", true);
+      j.finish();
+    }
+    if (img.has("noise_sigma")) c.noise_sigma = img.get_in_range("noise_sigma", 0.0, 128.0);
+    if (img.has("blur_sigma_px")) c.blur_sigma_px = img.get_in_range("blur_sigma_px", 0.0, 50.0);
+    img.finish();
+  } else if (s.sensor == SensorKind::kImage) {
+    sensor.fail("image", "type image needs an 'image' mapping");
+  }
+  sensor.finish();
+  root.finish();
+  return s;
+}
+
+}  // namespace prenav::sim

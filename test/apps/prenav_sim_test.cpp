@@ -1,0 +1,125 @@
+// prenav_sim as a user runs it: exit statuses, error messages, shards merged by --merge equal
+// the unsharded run (synthetic sensor, so it takes a second).
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kApp = fs::path(PRENAV_BINARY_DIR) / "apps" / "prenav_sim";
+const fs::path kWork = fs::path(PRENAV_BINARY_DIR) / "test_output" / "prenav_sim_app";
+
+struct Result {
+  int status = -1;
+  std::string output;
+};
+
+Result run(const std::string& args) {
+  fs::create_directories(kWork);
+  const fs::path log = kWork / "output.txt";
+  const std::string cmd = kApp.string() + " " + args + " > " + log.string() + " 2>&1";
+  const int raw = std::system(cmd.c_str());
+  std::ifstream f(log);
+  return Result{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1,
+                std::string(std::istreambuf_iterator<char>(f), {})};
+}
+
+void replace_once(std::string& t, const std::string& a, const std::string& b) {
+  const auto p = t.find(a);
+  if (p == std::string::npos) throw std::runtime_error("test setup: no '" + a + "'");
+  t.replace(p, a.size(), b);
+}
+
+// A 3-run, 3 s synthetic-sensor copy of the default scenario, in the build tree.
+std::string synthetic_scenario(const std::string& from = "", const std::string& to = "") {
+  std::ifstream f(std::string(PRENAV_SOURCE_DIR) + "/config/scenarios/precontact_nav.yaml");
+  std::string t(std::istreambuf_iterator<char>(f), {});
+  replace_once(t, "name: precontact_nav", "name: app_test");
+  replace_once(t, "duration_s: 60", "duration_s: 3");
+  replace_once(t, "runs: 30", "runs: 3");
+  replace_once(t, "type: image", "type: synthetic");
+  replace_once(t, "../../assets/kc135r.yaml", std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
+  if (!from.empty()) replace_once(t, from, to);
+  fs::create_directories(kWork);
+  const fs::path p = kWork / (from.empty() ? "app_test.yaml" : "app_test_bad.yaml");
+  std::ofstream(p) << t;
+  return p.string();
+}
+
+nlohmann::json summary_without_timings(const fs::path& dir) {
+  std::ifstream f(dir / "summary.json");
+  nlohmann::json j = nlohmann::json::parse(f);
+  j.erase("wall_s");
+  j.erase("update_latency_ms");
+  return j;
+}
+
+// A run CSV with its latency_ms column (the 34th, a wall-clock measurement) blanked.
+std::string without_latency(const fs::path& csv) {
+  std::ifstream f(csv);
+  std::string out, line;
+  while (std::getline(f, line)) {
+    if (line.empty() || line[0] == '#') {
+      out += line + "\n";
+      continue;
+    }
+    std::size_t p = 0;
+    for (int c = 0; c < 33 && p != std::string::npos; ++c) p = line.find(',', p + 1);
+    const std::size_t q = p == std::string::npos ? p : line.find(',', p + 1);
+    out += (p == std::string::npos || q == std::string::npos ? line : line.substr(0, p) + line.substr(q)) + "\n";
+  }
+  return out;
+}
+
+TEST(PrenavSimApp, HelpExitsZero) {
+  const Result r = run("--help");
+  EXPECT_EQ(r.status, 0);
+  EXPECT_NE(r.output.find("--shard"), std::string::npos);
+  EXPECT_NE(r.output.find("--merge"), std::string::npos);
+}
+
+TEST(PrenavSimApp, ConfigErrorExitsTwoNamingFileLineAndKey) {
+  const std::string path = synthetic_scenario("  rate_hz: 1\n", "  rate_hz: -1\n");
+  const Result r = run(path + " --no-plots --out " + (kWork / "bad").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find(path + ":"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("sensor.rate_hz"), std::string::npos) << r.output;
+}
+
+TEST(PrenavSimApp, BadArgumentsExitTwo) {
+  const std::string path = synthetic_scenario();
+  EXPECT_EQ(run(path + " --shard 2/2 --no-plots").status, 2);
+  EXPECT_EQ(run(path + " --shard banana --no-plots").status, 2);
+  EXPECT_EQ(run(path + " --runs 0 --no-plots").status, 2);
+  EXPECT_EQ(run("/no/such/scenario.yaml --no-plots").status, 2);
+}
+
+TEST(PrenavSimApp, MergedShardsEqualTheUnshardedRun) {
+  const std::string path = synthetic_scenario();
+  const fs::path whole = kWork / "whole", s0 = kWork / "s0", s1 = kWork / "s1",
+                 merged = kWork / "merged";
+  for (const fs::path& d : {whole, s0, s1, merged}) fs::remove_all(d);
+  ASSERT_EQ(run(path + " --seed 5 --threads 2 --no-plots --out " + whole.string()).status, 0);
+  ASSERT_EQ(run(path + " --seed 5 --shard 0/2 --threads 1 --no-plots --out " + s0.string()).status, 0);
+  ASSERT_EQ(run(path + " --seed 5 --shard 1/2 --threads 1 --no-plots --out " + s1.string()).status, 0);
+  const Result m = run("--merge " + s0.string() + " " + s1.string() + " --no-plots --out " +
+                       merged.string());
+  ASSERT_EQ(m.status, 0) << m.output;
+  EXPECT_EQ(summary_without_timings(merged).dump(), summary_without_timings(whole).dump());
+  // Every run file of the unsharded output appears in the merged one, byte for byte but for
+  // the measured latency column.
+  for (const auto& e : fs::directory_iterator(whole / "runs")) {
+    EXPECT_EQ(without_latency(e.path()), without_latency(merged / "runs" / e.path().filename()))
+        << e.path();
+  }
+  // A shard alone is not the ensemble.
+  EXPECT_EQ(run("--merge " + s0.string() + " --no-plots --out " + (kWork / "half").string()).status, 2);
+}
+
+}  // namespace

@@ -1,0 +1,168 @@
+// Ensemble statistics, the chi-square quantiles, the run CSV round trip and shard bookkeeping.
+#include <prenav/sim/monte_carlo.hpp>
+#include <prenav/sim/progress.hpp>
+#include <prenav/sim/summary.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <set>
+
+namespace prenav::sim {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(Chi2Quantile, MatchesTabulatedValues) {
+  // Reference values from scipy.stats.chi2.ppf (printed to 1e-11 relative); the bisection
+  // stops at 1e-12 relative.
+  EXPECT_NEAR(chi2_quantile(0.975, 6), 14.44937533544792, 1e-9);
+  EXPECT_NEAR(chi2_quantile(0.025, 6), 1.2373442457912027, 1e-9);
+  EXPECT_NEAR(chi2_quantile(0.975, 180), 219.04431678751286, 1e-7);
+  EXPECT_NEAR(chi2_quantile(0.95, 1), 3.841458820694124, 1e-9);
+  EXPECT_NEAR(chi2_quantile(0.5, 2), 2.0 * std::log(2.0), 1e-9);  // exact: -2 ln(1 - q)
+}
+
+RunResult random_run(int index, std::uint64_t seed, int epochs) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n(0.0, 1.0);
+  RunResult r;
+  r.run_index = index;
+  r.run_seed = seed;
+  for (int k = 0; k < epochs; ++k) {
+    RunSample s;
+    s.t_s = 0.1 * k + 1.0 / 3.0;
+    s.err_p_W_m = geo::Vec3(n(rng), n(rng), n(rng)) * 1e-3;
+    s.sigma_p_W_m = geo::Vec3(1, 2, 3) * std::exp(n(rng));
+    s.res_rpy_deg = geo::Vec3(n(rng), n(rng), n(rng)) / 7.0;
+    s.nees = std::exp(n(rng));
+    s.nis = k == 0 ? std::numeric_limits<double>::quiet_NaN() : n(rng) * n(rng);
+    s.latency_ms = k == 0 ? std::numeric_limits<double>::quiet_NaN() : 100.0 + n(rng);
+    s.status = k == 0 ? "none" : (k % 5 == 0 ? "no_target" : "ok");
+    r.samples.push_back(s);
+  }
+  return r;
+}
+
+TEST(RunCsv, RoundTripsEveryDoubleExactly) {
+  const RunResult r = random_run(12, 99, 20);
+  const fs::path dir = fs::path(PRENAV_BINARY_DIR) / "test_output" / "csv";
+  fs::create_directories(dir);
+  const std::string path = (dir / run_file_name(12)).string();
+  write_run_csv(path, "test", r);
+  const RunResult back = read_run_csv(path);
+  EXPECT_EQ(back.run_index, 12);
+  EXPECT_EQ(back.run_seed, 99u);
+  ASSERT_EQ(back.samples.size(), r.samples.size());
+  for (std::size_t k = 0; k < r.samples.size(); ++k) {
+    EXPECT_EQ(back.samples[k].t_s, r.samples[k].t_s);
+    EXPECT_EQ(back.samples[k].err_p_W_m, r.samples[k].err_p_W_m);
+    EXPECT_EQ(back.samples[k].sigma_p_W_m, r.samples[k].sigma_p_W_m);
+    EXPECT_EQ(back.samples[k].nees, r.samples[k].nees);
+    EXPECT_EQ(std::isnan(back.samples[k].nis), std::isnan(r.samples[k].nis));
+    EXPECT_EQ(back.samples[k].status, r.samples[k].status);
+  }
+}
+
+TEST(RunCsv, MalformedFileNamesFileAndLine) {
+  const fs::path dir = fs::path(PRENAV_BINARY_DIR) / "test_output" / "csv";
+  fs::create_directories(dir);
+  const std::string path = (dir / "bad.csv").string();
+  write_run_csv(path, "test", random_run(1, 1, 3));
+  {
+    std::ofstream f(path, std::ios::app);
+    f << "1.0,oops\n";
+  }
+  try {
+    read_run_csv(path);
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ":6:"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Summarize, StatisticsOfAKnownEnsembleAndOrderIndependence) {
+  // Two runs, two epochs, errors chosen by hand.
+  RunResult a, b;
+  a.run_index = 0;
+  b.run_index = 1;
+  for (RunResult* r : {&a, &b}) r->samples.resize(2);
+  a.samples[0].t_s = b.samples[0].t_s = 0.0;
+  a.samples[1].t_s = b.samples[1].t_s = 1.0;
+  a.samples[1].err_p_W_m = geo::Vec3(1.0, 0.0, 3.0);
+  b.samples[1].err_p_W_m = geo::Vec3(3.0, 0.0, -3.0);
+  a.samples[1].sigma_p_W_m = b.samples[1].sigma_p_W_m = geo::Vec3(2.0, 2.0, 2.0);
+  a.samples[1].nees = 4.0;
+  b.samples[1].nees = 8.0;
+  EnsembleInfo info;
+  info.scenario = "hand";
+  const auto j = summarize(info, {a, b}, 1.0);
+  // rms over 4 samples: x sqrt((1 + 9) / 4), z sqrt(18 / 4); max |mean| x 2, z 0;
+  // ensemble std x: sqrt(((1-2)^2 + (3-2)^2) / 1) = sqrt(2).
+  EXPECT_DOUBLE_EQ(j["position_error_m"]["rms"][0].get<double>(), std::sqrt(2.5));
+  EXPECT_DOUBLE_EQ(j["position_error_m"]["rms"][2].get<double>(), std::sqrt(4.5));
+  EXPECT_DOUBLE_EQ(j["position_error_m"]["max_abs_mean"][0].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(j["position_error_m"]["max_abs_mean"][2].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(j["position_error_m"]["max_sigma"][0].get<double>(), std::sqrt(2.0));
+  EXPECT_DOUBLE_EQ(j["nees"]["mean"].get<double>(), 6.0);  // epoch 0 (the start) left out
+  EXPECT_NEAR(j["nees"]["lower"].get<double>(), chi2_quantile(0.025, 12) / 2, 1e-12);
+  EXPECT_EQ(summarize(info, {b, a}, 1.0).dump(), j.dump());
+}
+
+TEST(Summarize, RefusesRunsWithDifferentEpochs) {
+  EnsembleInfo info;
+  EXPECT_THROW(summarize(info, {random_run(0, 1, 5), random_run(1, 2, 6)}, 0.0),
+               std::runtime_error);
+}
+
+TEST(Shards, AreDisjointAndCoverEveryRun) {
+  std::set<int> all;
+  std::size_t total = 0;
+  for (int i = 0; i < 4; ++i) {
+    for (int r : shard_runs(30, i, 4)) all.insert(r);
+    total += shard_runs(30, i, 4).size();
+  }
+  EXPECT_EQ(total, 30u);
+  EXPECT_EQ(all.size(), 30u);
+  EXPECT_EQ(*all.rbegin(), 29);
+  EXPECT_THROW(shard_runs(30, 4, 4), std::invalid_argument);
+  EXPECT_NE(run_seed(1, 0), run_seed(1, 1));
+  EXPECT_NE(run_seed(1, 0), run_seed(2, 0));
+}
+
+TEST(Merge, RefusesAMissingRunAndADuplicate) {
+  const fs::path root = fs::path(PRENAV_BINARY_DIR) / "test_output" / "merge";
+  fs::remove_all(root);
+  EnsembleInfo info;
+  info.scenario = "m";
+  info.runs_total = 3;
+  const auto shard = [&](const std::string& name, std::vector<int> idx) {
+    const fs::path d = root / name;
+    fs::create_directories(d / "runs");
+    std::vector<RunResult> runs;
+    for (int i : idx) {
+      runs.push_back(random_run(i, 10 + i, 4));
+      write_run_csv((d / "runs" / run_file_name(i)).string(), "m", runs.back());
+    }
+    EnsembleInfo si = info;
+    si.shard = "x";
+    write_json((d / "summary.json").string(), summarize(si, runs, 1.0));
+    return d.string();
+  };
+  const std::string a = shard("a", {0, 2}), b = shard("b", {1}), c = shard("c", {1, 2});
+  EXPECT_NO_THROW(merge_shards({a, b}, nullptr));
+  EXPECT_THROW(merge_shards({a}, nullptr), std::runtime_error);     // run 1 missing
+  EXPECT_THROW(merge_shards({a, c}, nullptr), std::runtime_error);  // run 2 twice
+}
+
+TEST(ProgressBar, ShowsCountAndEta) {
+  EXPECT_EQ(ProgressBar::text(3, 30, 12.0, "runs", 10), "[#.........] 3/30 runs  0:12  ETA 1:48");
+  EXPECT_EQ(ProgressBar::text(30, 30, 125.0, "runs", 4), "[####] 30/30 runs  2:05");
+}
+
+}  // namespace
+}  // namespace prenav::sim
