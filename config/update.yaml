@@ -26,7 +26,7 @@ update:
     blur_sigma_px: [2.0, 1.5, 1.0]
     central_differences: true     # false: 7 tiles per iteration instead of 13
     start_basin_fd_steps: 8.0     # skip coarse levels a tight (tracking) prior does not need
-    tracking_one_sided: true      # one-sided differences (7 tiles) when starting at full res
+    tracking_reuse_jacobian: true # prior needs no coarsest level: keep J at full res (chord)
     fd_step_position_m: [0.05, 0.05, 0.2]     # at full resolution; a level scales them
     fd_step_attitude_deg: [0.1, 0.1, 0.1]
     lambda0: 0.001

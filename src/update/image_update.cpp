@@ -20,6 +20,9 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 constexpr int kDof = 6;
 constexpr int kPatternTiles = 2 * kDof + 1;
+// The chord method (GaussNewtonConfig::tracking_reuse_jacobian) keeps a Jacobian for steps up
+// to this many difference steps.
+constexpr double kChordMaxStep = 1.0;
 
 using geo::Mat6;
 using geo::RelativePose;
@@ -214,8 +217,8 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
     c.min_correlation = node.get_in_range("min_correlation", -1.0, 1.0);
   if (node.has("r_floor")) {
     const io::ConfigNode f = node.child("r_floor");
-    c.r_floor_sigma = read_pose_vector(f, "sigma_position_m", "sigma_attitude_deg",
-                                       c.r_floor_sigma);
+    c.r_floor_sigma =
+        read_pose_vector(f, "sigma_position_m", "sigma_attitude_deg", c.r_floor_sigma);
     f.finish();
   }
   if (node.has("thesis")) {
@@ -255,7 +258,8 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
     gn.central_differences = g.get_bool_or("central_differences", gn.central_differences);
     if (g.has("start_basin_fd_steps"))
       gn.start_basin_fd_steps = g.get_nonnegative("start_basin_fd_steps");
-    gn.tracking_one_sided = g.get_bool_or("tracking_one_sided", gn.tracking_one_sided);
+    gn.tracking_reuse_jacobian =
+        g.get_bool_or("tracking_reuse_jacobian", gn.tracking_reuse_jacobian);
     if (g.has("max_iterations")) {
       const Eigen::VectorXd it =
           g.get_vector("max_iterations", static_cast<int>(gn.downscales.size()));
@@ -407,8 +411,8 @@ UpdateResult thesis_search(const Context& ctx, PoseRenderer& renderer, UpdateRes
   r.correlation = normalised(th.fine_metric) ? correlation_of(last_score, n_pixels) : NAN;
   if (!converged) {
     return failure(std::move(r), UpdateStatus::kIterationCap,
-                   "the thesis search did not settle within " +
-                       std::to_string(th.max_iterations) + " iterations");
+                   "the thesis search did not settle within " + std::to_string(th.max_iterations) +
+                       " iterations");
   }
 
   // R (figure 3.1): each degree of freedom's error curve, the scores recorded along that
@@ -456,8 +460,7 @@ UpdateResult thesis_search(const Context& ctx, PoseRenderer& renderer, UpdateRes
 std::size_t gauss_newton_start_level(const GaussNewtonConfig& gn, const Mat6& P_pivot,
                                      const std::vector<PoseRenderer*>& levels) {
   if (!(gn.start_basin_fd_steps > 0.0)) return 0;
-  const double spread =
-      (P_pivot.diagonal().cwiseSqrt().array() / gn.fd_step.array()).maxCoeff();
+  const double spread = (P_pivot.diagonal().cwiseSqrt().array() / gn.fd_step.array()).maxCoeff();
   for (std::size_t li = levels.size(); li-- > 0;) {
     if (spread <= gn.start_basin_fd_steps * levels[li]->downscale()) return li;
   }
@@ -483,9 +486,9 @@ UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRende
   int n_final = 0;
   bool first = true;
   const std::size_t start = gauss_newton_start_level(gn, ctx.P, levels);
-  // One-sided differences: configured, or tracking (the prior needs no coarse level).
-  const bool one_sided =
-      !gn.central_differences || (gn.tracking_one_sided && start + 1 == levels.size());
+  const bool one_sided = !gn.central_differences;
+  // Tracking (the prior needs no coarse level): the chord method, see tracking_reuse_jacobian.
+  const bool reuse_jacobian = gn.tracking_reuse_jacobian && start > 0;
   Eigen::Matrix<float, kDof, Eigen::Dynamic> J;  // rows: d(feature)/d(delta_k), per pixel
   for (std::size_t li = start; li < levels.size(); ++li) {
     PoseRenderer& renderer = *levels[li];
@@ -512,8 +515,12 @@ UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRende
       if (!step.allFinite()) step.setZero();
       return step.cwiseMax(-max_step).cwiseMin(max_step).eval();
     };
-    for (int it = 0; it < gn.max_iterations[li]; ++it) {
-      const std::vector<RelativePose> poses = pattern(ctx.pivot, x, h.asDiagonal(), one_sided);
+    bool fresh_jacobian = true;  // this iteration renders the difference pattern
+    const int max_iterations = gn.max_iterations[li] * (reuse_jacobian ? 2 : 1);
+    for (int it = 0; it < max_iterations; ++it) {
+      const std::vector<RelativePose> poses = fresh_jacobian
+                                                  ? pattern(ctx.pivot, x, h.asDiagonal(), one_sided)
+                                                  : std::vector<RelativePose>{x};
       const std::vector<cv::Mat> tiles = renderer.render(poses);
       ++r.render_calls;
       r.tiles_rendered += static_cast<int>(poses.size());
@@ -535,6 +542,13 @@ UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRende
           converged = true;
           break;
         }
+        if (!fresh_jacobian) {  // the kept Jacobian misled: a fresh one at the accepted point
+          lambda /= 10.0;
+          x = x_acc;
+          have_model = false;
+          fresh_jacobian = true;
+          continue;
+        }
         const Vec6 retry = solve();
         last_step_in_h = (retry.cwiseAbs().array() / h.array()).maxCoeff();
         x = ctx.pivot.plus(x_acc, retry);
@@ -543,35 +557,44 @@ UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRende
       x_acc = x;
       c_acc = c0;
       lambda = std::max(lambda * 0.1, 1e-7);
-      // Residual and difference Jacobian, row by row (one-sided where a perturbed tile is
-      // empty; a zero row when both are); J J^T and J r in one product each.
       const auto f0 = pixels(f[0].data);
-      for (int k = 0; k < kDof; ++k) {
-        const vision::FeatureImage& fp = one_sided ? f[1 + k] : f[1 + 2 * k];
-        const vision::FeatureImage& fm = one_sided ? f[0] : f[2 + 2 * k];
-        const auto hk = static_cast<float>(h(k));
-        if (one_sided) {
-          if (fp.empty) {
-            J.row(k).setZero();
-          } else {
+      if (!fresh_jacobian) {
+        // The chord step: the kept J (and J^T J), the new residual.
+        const Eigen::RowVectorXf r0 = f0 - pixels(ref.data);
+        g = (J * r0.transpose()).cast<double>();
+      } else {
+        // Residual and difference Jacobian, row by row (one-sided where a perturbed tile is
+        // empty; a zero row when both are); J J^T and J r in one product each.
+        for (int k = 0; k < kDof; ++k) {
+          const vision::FeatureImage& fp = one_sided ? f[1 + k] : f[1 + 2 * k];
+          const vision::FeatureImage& fm = one_sided ? f[0] : f[2 + 2 * k];
+          const auto hk = static_cast<float>(h(k));
+          if (one_sided) {
+            if (fp.empty) {
+              J.row(k).setZero();
+            } else {
+              J.row(k) = (pixels(fp.data) - f0) * (1.0f / hk);
+            }
+          } else if (!fp.empty && !fm.empty) {
+            J.row(k) = (pixels(fp.data) - pixels(fm.data)) * (0.5f / hk);
+          } else if (!fp.empty) {
             J.row(k) = (pixels(fp.data) - f0) * (1.0f / hk);
+          } else if (!fm.empty) {
+            J.row(k) = (f0 - pixels(fm.data)) * (1.0f / hk);
+          } else {
+            J.row(k).setZero();
           }
-        } else if (!fp.empty && !fm.empty) {
-          J.row(k) = (pixels(fp.data) - pixels(fm.data)) * (0.5f / hk);
-        } else if (!fp.empty) {
-          J.row(k) = (pixels(fp.data) - f0) * (1.0f / hk);
-        } else if (!fm.empty) {
-          J.row(k) = (f0 - pixels(fm.data)) * (1.0f / hk);
-        } else {
-          J.row(k).setZero();
         }
+        const Eigen::RowVectorXf r0 = f0 - pixels(ref.data);
+        A = (J * J.transpose()).cast<double>();
+        g = (J * r0.transpose()).cast<double>();
       }
-      const Eigen::RowVectorXf r0 = f0 - pixels(ref.data);
-      A = (J * J.transpose()).cast<double>();
-      g = (J * r0.transpose()).cast<double>();
       have_model = true;
       const Vec6 step = solve();
       last_step_in_h = (step.cwiseAbs().array() / h.array()).maxCoeff();
+      // Keep the Jacobian once the steps are below the difference step (it hardly changes
+      // over such a step); a longer one gets a fresh Jacobian at its end.
+      fresh_jacobian = !reuse_jacobian || !last_level || last_step_in_h > kChordMaxStep;
       x = ctx.pivot.plus(x_acc, step);
       const double tol = last_level ? gn.step_tolerance : gn.coarse_step_tolerance;
       if ((step.cwiseAbs().array() < tol * h.array()).all()) {
@@ -583,8 +606,7 @@ UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRende
       r.final_score = c_acc;
       return failure(std::move(r), UpdateStatus::kIterationCap,
                      "Gauss-Newton did not converge within " +
-                         std::to_string(gn.max_iterations[li]) +
-                         " iterations at full resolution");
+                         std::to_string(gn.max_iterations[li]) + " iterations at full resolution");
     }
     A_final = A;
     c_final = c_acc;
@@ -691,9 +713,8 @@ UpdateResult sigma_point_search(const Context& ctx, PoseRenderer& renderer, Upda
 
 }  // namespace
 
-UpdateResult ImageUpdater::update(const geo::RelativePose& predicted,
-                                  const geo::Mat6& covariance, const cv::Mat& frame,
-                                  double t_s) {
+UpdateResult ImageUpdater::update(const geo::RelativePose& predicted, const geo::Mat6& covariance,
+                                  const cv::Mat& frame, double t_s) {
   const Clock clock;
   UpdateResult r;
   r.measurement.t_s = t_s;

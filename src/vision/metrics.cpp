@@ -4,6 +4,8 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace prenav::vision {
@@ -34,8 +36,7 @@ MetricConfig MetricConfig::from_config(const io::ConfigNode& node) {
   MetricConfig c;
   c.metric = metric_from_name(node.get_choice_or("metric", metric_names(), "ssd"));
   if (node.has("blur_sigma_px")) c.blur_sigma_px = node.get_nonnegative("blur_sigma_px");
-  if (node.has("gradient_threshold"))
-    c.gradient_threshold = node.get_double("gradient_threshold");
+  if (node.has("gradient_threshold")) c.gradient_threshold = node.get_double("gradient_threshold");
   if (node.has("min_stddev")) c.min_stddev = node.get_positive("min_stddev");
   node.finish();
   return c;
@@ -78,14 +79,18 @@ cv::Mat to_gray_float(const cv::Mat& image) {
 }
 
 bool normalize_in_place(cv::Mat& image_f32, double min_stddev) {
-  cv::Scalar mean, stddev;
-  cv::meanStdDev(image_f32, mean, stddev);
-  if (!(stddev[0] >= min_stddev)) {
+  // Two passes (the mean, then the spread about it) with OpenCV's vectorised sum and dot:
+  // several times faster than cv::meanStdDev on float images and as accurate.
+  const double n = static_cast<double>(image_f32.total());
+  const double mean = cv::sum(image_f32)[0] / n;
+  image_f32.convertTo(image_f32, CV_32F, 1.0, -mean);
+  const double stddev = std::sqrt(std::max(0.0, image_f32.dot(image_f32) / n));
+  if (!(stddev >= min_stddev)) {
     image_f32.setTo(0.0f);
     return false;
   }
   // (2.37)
-  image_f32.convertTo(image_f32, CV_32F, 1.0 / stddev[0], -mean[0] / stddev[0]);
+  image_f32.convertTo(image_f32, CV_32F, 1.0 / stddev);
   return true;
 }
 
@@ -105,9 +110,10 @@ FeatureImage make_feature(const cv::Mat& image, const MetricConfig& config) {
   FeatureImage f;
   cv::Mat gray = to_gray_float(image);
   // A constant input stays constant through every step: decide emptiness on the input so a
-  // faint blur residue cannot pass as a target.
+  // faint blur residue cannot pass as a target. (On 8-bit gray input, the renderer's tiles,
+  // the statistics of the 8-bit image: the same numbers, much faster than on float.)
   cv::Scalar mean, stddev;
-  cv::meanStdDev(gray, mean, stddev);
+  cv::meanStdDev(image.type() == CV_8UC1 ? image : gray, mean, stddev);
   if (!(stddev[0] >= config.min_stddev)) {
     f.data = cv::Mat::zeros(gray.size(), CV_32F);
     f.empty = true;
@@ -135,8 +141,10 @@ double sum_squared_difference(const cv::Mat& a_f32, const cv::Mat& b_f32) {
   if (a_f32.size() != b_f32.size() || a_f32.type() != b_f32.type()) {
     throw std::invalid_argument("sum_squared_difference: images differ in size or type");
   }
-  const double n = cv::norm(a_f32, b_f32, cv::NORM_L2);  // (2.38) = n^2
-  return n * n;
+  // (2.38); the difference image then its vectorised dot product (faster than cv::norm).
+  thread_local cv::Mat d;
+  cv::subtract(a_f32, b_f32, d);
+  return d.dot(d);
 }
 
 std::vector<double> score_tiles(const std::vector<cv::Mat>& tiles, const FeatureImage& reference,

@@ -44,13 +44,13 @@ std::vector<std::string> search_names();
 
 enum class UpdateStatus {
   kOk,
-  kInvalidFrame,       // empty frame or a size the renderers do not match
-  kNoTarget,           // the frame is featureless, or the best render does not match it
-  kAllTilesEmpty,      // the tanker is outside every rendered tile at the prediction
-  kLostTarget,         // the search walked the tanker out of the view
-  kIterationCap,       // the search did not converge within its iteration cap
-  kCovarianceNotPd,    // the prior covariance has no Cholesky factor
-  kUnobservable,       // the final information matrix is singular: no finite R
+  kInvalidFrame,     // empty frame or a size the renderers do not match
+  kNoTarget,         // the frame is featureless, or the best render does not match it
+  kAllTilesEmpty,    // the tanker is outside every rendered tile at the prediction
+  kLostTarget,       // the search walked the tanker out of the view
+  kIterationCap,     // the search did not converge within its iteration cap
+  kCovarianceNotPd,  // the prior covariance has no Cholesky factor
+  kUnobservable,     // the final information matrix is singular: no finite R
 };
 const char* status_name(UpdateStatus status);
 
@@ -66,7 +66,7 @@ struct ThesisSearchConfig {
 struct GaussNewtonConfig {
   // Coarse to fine: levels L use downscales 2^(L-1), ..., 2, 1; each needs a renderer.
   std::vector<int> downscales{4, 2, 1};
-  std::vector<int> max_iterations{8, 6, 5};   // per level
+  std::vector<int> max_iterations{8, 6, 5};  // per level
   // Blur of each level (its own pixels): wider at the coarse levels widens the basin of
   // convergence; the finest level keeps the thesis's 1 px.
   std::vector<double> blur_sigma_px{2.0, 1.5, 1.0};
@@ -78,45 +78,49 @@ struct GaussNewtonConfig {
   // pixel-scale test: a tracking prior of centimetres starts at full resolution. 0: always
   // start at the coarsest level.
   double start_basin_fd_steps = 8.0;
-  // When the search starts at the finest level (tracking, see above): one-sided differences,
-  // 7 tiles per iteration. Near the minimum their O(h) Jacobian bias only slows convergence
-  // a little; the fixed point (J^T r = 0 with r -> 0 on a clean frame) is unchanged.
-  bool tracking_one_sided = true;
+  // Tracking (the prior needs no coarsest level, see above): on the finest level a Jacobian
+  // is kept (the chord method) once the steps are below one difference step, and those
+  // iterations render the nominal tile only while they decrease the cost; a rise renders a
+  // fresh 13-tile Jacobian. Over such short steps the Jacobian barely changes, so this
+  // converges about as fast as Gauss-Newton for a 13th of the renders. Iterations: up to
+  // twice max_iterations on that level.
+  bool tracking_reuse_jacobian = true;
   // Central-difference steps at full resolution [m m m rad rad rad]; a level of downscale d
   // uses d times these (one step moves edges by a fraction of that level's pixel).
   geo::Vec6 fd_step =
       (geo::Vec6() << 0.05, 0.05, 0.2, 1.7453292519943e-3, 1.7453292519943e-3, 1.7453292519943e-3)
-          .finished();  // 0.1 deg
-  double lambda0 = 1e-3;          // Marquardt damping, relative to diag(J^T J)
-  double step_tolerance = 0.05;   // converged when every |step_k| < tol * fd_step_k * d
+          .finished();                 // 0.1 deg
+  double lambda0 = 1e-3;               // Marquardt damping, relative to diag(J^T J)
+  double step_tolerance = 0.05;        // converged when every |step_k| < tol * fd_step_k * d
   double coarse_step_tolerance = 0.5;  // the same, on the levels before the finest
-  double max_step_sigma = 2.0;    // trust region: |step| <= this many prior sigmas per axis
+  double max_step_sigma = 2.0;         // trust region: |step| <= this many prior sigmas per axis
 };
 
 struct SigmaPointConfig {
-  double kappa = -3.0;            // spread sqrt(n + kappa) prior sigmas (n = 6)
+  double kappa = -3.0;  // spread sqrt(n + kappa) prior sigmas (n = 6)
   int max_iterations = 25;
-  double min_shrink = 0.3;        // the spread shrinks at most to this fraction per iteration
-  double step_tolerance = 1.0;    // converged when every |step_k| < tol * fd_step_k
+  double min_shrink = 0.3;      // the spread shrinks at most to this fraction per iteration
+  double step_tolerance = 1.0;  // converged when every |step_k| < tol * fd_step_k
   geo::Vec6 fd_step = GaussNewtonConfig{}.fd_step;
   int downscale = 1;
 };
 
 struct UpdateConfig {
   SearchKind search = SearchKind::kGaussNewton;
-  vision::MetricConfig metric;          // metric of gauss_newton and sigma_point
+  vision::MetricConfig metric;  // metric of gauss_newton and sigma_point
   // The searches rotate the lead about this point of the lead frame (m), not about its origin
   // at the nose tip: rotations about the nose mimic translations (a long valley in the cost,
   // the thesis's x-pitch finding), rotations about the middle of the airframe do not. Results
   // and R are in geo::RelativePose's coordinates all the same.
   geo::Vec3 rotation_pivot_L_m{-20.0, 0.0, 0.0};
-  double min_frame_stddev = 2.0;        // 8-bit levels; below: a featureless frame
-  double min_correlation = 0.3;         // normalised correlation of the best render and frame
+  double min_frame_stddev = 2.0;  // 8-bit levels; below: a featureless frame
+  double min_correlation = 0.3;   // normalised correlation of the best render and frame
   // Variance floor of R [m^2 x3, rad^2 x3]: what the model and the renderer can represent
   // (a perfect synthetic match would otherwise report R ~ 0).
   geo::Vec6 r_floor_sigma =
       (geo::Vec6() << 0.005, 0.005, 0.01, 1.7453292519943e-4, 1.7453292519943e-4,
-       1.7453292519943e-4).finished();  // 0.01 deg
+       1.7453292519943e-4)
+          .finished();  // 0.01 deg
   ThesisSearchConfig thesis;
   GaussNewtonConfig gauss_newton;
   SigmaPointConfig sigma_point;
@@ -134,9 +138,9 @@ struct UpdateResult {
   int render_calls = 0;                      // atlases rendered
   int tiles_rendered = 0;                    // poses rendered
   int iterations = 0;
-  double latency_s = 0.0;                    // wall time of the whole update
-  double final_score = 0.0;                  // metric of the best render against the frame
-  double correlation = 0.0;                  // normalised correlation of it (ssd, gradient)
+  double latency_s = 0.0;    // wall time of the whole update
+  double final_score = 0.0;  // metric of the best render against the frame
+  double correlation = 0.0;  // normalised correlation of it (ssd, gradient)
   bool ok() const { return status == UpdateStatus::kOk; }
 };
 
