@@ -10,9 +10,11 @@ update:
   rotation_pivot_L_m: [-20.0, 0.0, 0.0]   # the searches rotate the lead about this point
   min_frame_stddev: 2.0           # 8-bit levels; a flatter frame holds no tanker
   min_correlation: 0.3            # the best render must correlate with the frame this well
-  r_floor:                        # added to R: what the model can represent
-    sigma_position_m: [0.005, 0.005, 0.01]
-    sigma_attitude_deg: [0.01, 0.01, 0.01]
+  model_scale_sigma: 0.0          # model uncertainty in R: scale (fraction), see image_update.hpp
+  model_attitude_sigma_deg: 0.0   # ... and the tilt that shape differences cause
+  r_floor:                        # added to R: what the model can represent (calibrated)
+    sigma_position_m: [0.001, 0.001, 0.002]
+    sigma_attitude_deg: [0.002, 0.002, 0.002]
   thesis:                         # section 3.2.2
     coarse_metric: ssd
     fine_metric: ssd              # gradient: coarse SSD then fine gradient (4.1.4)
@@ -22,7 +24,7 @@ update:
     downscale: 1
   gauss_newton:
     levels: 3                     # downscales 4, 2, 1
-    max_iterations: [8, 6, 5]     # per level, coarse to fine
+    max_iterations: [8, 6, 8]     # per level, coarse to fine
     blur_sigma_px: [2.0, 1.5, 1.0]
     central_differences: true     # false: 7 tiles per iteration instead of 13
     start_basin_fd_steps: 8.0     # skip coarse levels a tight (tracking) prior does not need
@@ -33,6 +35,10 @@ update:
     step_tolerance: 0.05
     coarse_step_tolerance: 0.5
     max_step_sigma: 2.0
+    min_residual_sigma: 0.06      # floor of the residual sigma in R (calibrated, image_update.cpp)
+    prealign_iterations: 6        # silhouette-moment pre-alignment for a wide (acquisition) prior
+    prealign_retry_correlation: 0.9  # ... and restart from its sigma points below this correlation
+    prealign_min_sigma_m: 4.0     # ... when the prior's largest position sigma exceeds this
   sigma_point:                    # section 5.2.2
     kappa: -3.0
     max_iterations: 25

@@ -61,6 +61,8 @@ sensor:
       max_tiles: 16
     update:
       search: gauss_newton
+      model_scale_sigma: 0.1          # the FlightGear airframe is ~10% larger than kc135r
+      model_attitude_sigma_deg: 1.5   # its tail and nacelles tilt the best fit (measured ~1 deg)
       metric:
         metric: ssd
         blur_sigma_px: 1.0

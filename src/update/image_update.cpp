@@ -123,6 +123,9 @@ UpdateResult finish(UpdateResult r, const RelativePose& pose, const Mat6& R_pivo
   Mat6 R = T * R_pivot * T.transpose();
   R = 0.5 * (R + R.transpose()).eval();
   R.diagonal() += cfg.r_floor_sigma.cwiseAbs2();
+  R.block<3, 3>(0, 0) += cfg.model_scale_sigma * cfg.model_scale_sigma * pose.s_c *
+                         pose.s_c.transpose();
+  R.diagonal().tail<3>().array() += cfg.model_attitude_sigma * cfg.model_attitude_sigma;
   Eigen::LLT<Mat6> llt(R);
   if (!R.allFinite() || llt.info() != Eigen::Success) {
     return failure(std::move(r), UpdateStatus::kUnobservable,
@@ -215,6 +218,10 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
   if (node.has("min_frame_stddev")) c.min_frame_stddev = node.get_nonnegative("min_frame_stddev");
   if (node.has("min_correlation"))
     c.min_correlation = node.get_in_range("min_correlation", -1.0, 1.0);
+  if (node.has("model_scale_sigma"))
+    c.model_scale_sigma = node.get_in_range("model_scale_sigma", 0.0, 1.0);
+  if (node.has("model_attitude_sigma_deg"))
+    c.model_attitude_sigma = node.get_in_range("model_attitude_sigma_deg", 0.0, 90.0) * kDeg;
   if (node.has("r_floor")) {
     const io::ConfigNode f = node.child("r_floor");
     c.r_floor_sigma =
@@ -274,6 +281,14 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
     if (g.has("coarse_step_tolerance"))
       gn.coarse_step_tolerance = g.get_positive("coarse_step_tolerance");
     if (g.has("max_step_sigma")) gn.max_step_sigma = g.get_positive("max_step_sigma");
+    if (g.has("min_residual_sigma"))
+      gn.min_residual_sigma = g.get_nonnegative("min_residual_sigma");
+    if (g.has("prealign_iterations"))
+      gn.prealign_iterations = static_cast<int>(g.get_in_range("prealign_iterations", 0, 100));
+    if (g.has("prealign_retry_correlation"))
+      gn.prealign_retry_correlation = g.get_in_range("prealign_retry_correlation", -1.0, 1.0);
+    if (g.has("prealign_min_sigma_m"))
+      gn.prealign_min_sigma_m = g.get_nonnegative("prealign_min_sigma_m");
     g.finish();
   }
   if (node.has("sigma_point")) {
@@ -475,12 +490,101 @@ Eigen::Map<const Eigen::RowVectorXf> pixels(const cv::Mat& m) {
   return {m.ptr<float>(), static_cast<Eigen::Index>(m.total())};
 }
 
+// ---- acquisition: silhouette moments (GaussNewtonConfig::prealign_*) ---------------------
+
+// [centroid u, centroid v (px), log spread, principal-axis angle (rad)] of the blurred
+// gradient magnitude: the outline and the inner edges of the tanker, independent of its
+// brightness against the sky. Where the tanker is clipped by the image border the frame and
+// a render at the same pose are clipped alike, so the fixed point is still the true pose.
+using Moments4 = Eigen::Matrix<double, 4, 1>;
+bool silhouette_moments(const cv::Mat& image, Moments4* m) {
+  cv::Mat g = vision::to_gray_float(image), gx, gy, mag;
+  cv::GaussianBlur(g, g, cv::Size(), 1.0, 1.0);
+  cv::Sobel(g, gx, CV_32F, 1, 0, 3);
+  cv::Sobel(g, gy, CV_32F, 0, 1, 3);
+  cv::magnitude(gx, gy, mag);
+  const cv::Moments mo = cv::moments(mag, false);
+  if (!(mo.m00 > 1e-6)) return false;
+  const double mu20 = mo.mu20 / mo.m00, mu02 = mo.mu02 / mo.m00, mu11 = mo.mu11 / mo.m00;
+  const double spread2 = mu20 + mu02;
+  if (!(spread2 > 1e-6)) return false;
+  (*m) << mo.m10 / mo.m00, mo.m01 / mo.m00, 0.5 * std::log(spread2),
+      0.5 * std::atan2(2.0 * mu11, mu20 - mu02);
+  return true;
+}
+
+// a - b with the angle wrapped to (-pi/2, pi/2] (an axis, not a direction).
+Moments4 moment_difference(const Moments4& a, const Moments4& b) {
+  Moments4 d = a - b;
+  while (d(3) > 0.5 * kPi) d(3) -= kPi;
+  while (d(3) <= -0.5 * kPi) d(3) += kPi;
+  return d;
+}
+
+// Regularised Gauss-Newton on the moments: minimise |z - m(x)|^2_S + |x - x0|^2_P over the
+// pivot coordinates, the Jacobian by central differences of a quarter prior sigma (moments are
+// smooth over far more than that). Returns the pre-aligned pose (the prediction when the
+// moments are unusable: the levels then report why).
+RelativePose moment_prealign(const Context& ctx, PoseRenderer& renderer, UpdateResult* r) {
+  const GaussNewtonConfig& gn = ctx.cfg.gauss_newton;
+  RelativePose x = ctx.prior;
+  cv::Mat small;
+  cv::resize(ctx.frame_gray, small, renderer.tile_size(), 0, 0, cv::INTER_AREA);
+  Moments4 z;
+  if (!silhouette_moments(small, &z)) return x;
+  // Feature noise: what the coarse renderer's rasterisation resolves (0.3 px, 1% of the
+  // spread); small against the prior, so the step follows the image. The principal axis of
+  // the nearly round edge distribution seen from behind is poorly defined (a 4 deg roll turns
+  // it by ~20 deg): 3 deg keeps it from dominating.
+  const Moments4 s_inv = Moments4(1.0 / (0.3 * 0.3), 1.0 / (0.3 * 0.3), 1.0 / (0.01 * 0.01),
+                                  1.0 / std::pow(3.0 * kDeg, 2));
+  const Mat6 P_inv = ctx.P.inverse();
+  const Vec6 h = 0.25 * ctx.P.diagonal().cwiseSqrt();
+  Vec6 D = Vec6::Zero();  // accumulated step from the prediction
+  RelativePose x_prev = x;
+  for (int it = 0; it < gn.prealign_iterations; ++it) {
+    const std::vector<RelativePose> poses = pattern(ctx.pivot, x, h.asDiagonal());
+    const std::vector<cv::Mat> tiles = renderer.render(poses);
+    ++r->render_calls;
+    r->tiles_rendered += static_cast<int>(poses.size());
+    Moments4 m0;
+    if (!silhouette_moments(tiles[0], &m0)) {  // the last step lost the tanker: undo it
+      x = x_prev;
+      break;
+    }
+    Eigen::Matrix<double, 4, kDof> J = Eigen::Matrix<double, 4, kDof>::Zero();
+    for (int k = 0; k < kDof; ++k) {
+      Moments4 mp, mm;
+      if (silhouette_moments(tiles[1 + 2 * k], &mp) && silhouette_moments(tiles[2 + 2 * k], &mm)) {
+        J.col(k) = moment_difference(mp, mm) / (2.0 * h(k));
+      }
+    }
+    const Moments4 e = moment_difference(z, m0);
+    const Mat6 A = J.transpose() * s_inv.asDiagonal() * J + P_inv;
+    const Vec6 b = J.transpose() * s_inv.asDiagonal() * e - P_inv * D;
+    Vec6 step = A.ldlt().solve(b);
+    if (!step.allFinite()) break;
+    const Vec6 max_step = gn.max_step_sigma * ctx.P.diagonal().cwiseSqrt();
+    step = step.cwiseMax(-max_step).cwiseMin(max_step);
+    x_prev = x;
+    x = ctx.pivot.plus(x, step);
+    D += step;
+    // Within a coarse pixel: the levels take it from here.
+    if (e.head<2>().norm() < 0.5 && (step.array().abs() < h.array()).all()) break;
+  }
+  return x;
+}
+
 UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRenderer*>& levels,
                                  UpdateResult r) {
   const GaussNewtonConfig& gn = ctx.cfg.gauss_newton;
   const Vec6 max_step = gn.max_step_sigma * ctx.P.diagonal().cwiseSqrt();
   vision::MetricConfig metric = ctx.cfg.metric;
   RelativePose x = ctx.prior;
+  if (gn.prealign_iterations > 0 &&
+      ctx.P.diagonal().head<3>().maxCoeff() > gn.prealign_min_sigma_m * gn.prealign_min_sigma_m) {
+    x = moment_prealign(ctx, *levels.front(), &r);
+  }
   Mat6 A_final = Mat6::Zero();
   double c_final = 0.0;
   int n_final = 0;
@@ -614,8 +718,18 @@ UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRende
   }
   r.final_score = c_final;
   r.correlation = normalised(metric.metric) ? correlation_of(c_final, n_final) : NAN;
-  // R = k sigma_r^2 (J^T J)^-1, sigma_r^2 from the final residual.
-  const double sigma2 = c_final / std::max(1, n_final - kDof);
+  // R = k sigma_r^2 (J^T J)^-1, sigma_r^2 from the final residual, at least
+  // min_residual_sigma^2, plus the floor (finish()).
+  // Calibration (test/update/r_calibration_test.cpp, 30 tracking updates each at pre-contact
+  // and contact, noise-free and with 2% sensor noise, error = measured pose boxminus the pose
+  // the frame was rendered at): a noise-free synthetic match leaves a residual of ~0 while its
+  // errors are rasterisation errors of 1.4-4.2 mm and 0.003-0.008 deg RMS per axis; the old R
+  // (the residual alone plus a 5 mm / 1 cm / 0.01 deg floor) gave mean e^T R^-1 e of 1.87,
+  // 0.66, 1.92, 0.78 (chi2(6): 6). With the residual sigma floored at 0.06 (normalised
+  // intensity) and a floor of 1 mm / 2 mm / 0.002 deg: 8.20, 3.59, 8.79, 4.35, mean 6.23
+  // (pre-contact errors are about twice contact's in these units; R follows J^T J only).
+  const double sigma2 = std::max(c_final / std::max(1, n_final - kDof),
+                                 gn.min_residual_sigma * gn.min_residual_sigma);
   Eigen::FullPivLU<Mat6> lu(A_final);
   if (!lu.isInvertible()) {
     return failure(std::move(r), UpdateStatus::kUnobservable,
@@ -764,7 +878,45 @@ UpdateResult ImageUpdater::update(const geo::RelativePose& predicted, const geo:
     case SearchKind::kGaussNewton: {
       std::vector<PoseRenderer*> levels;
       for (int d : config_.gauss_newton.downscales) levels.push_back(&level(d));
-      return done(gauss_newton_search(ctx, levels, std::move(r)));
+      UpdateResult res = gauss_newton_search(ctx, levels, r);
+      // Acquisition from a wide prior: when the search from the prediction fails (a false
+      // basin: the iteration cap, a poor correlation, the tanker walked out of view), start
+      // again from the prior's +/- 1 sigma points along its two widest principal axes (the
+      // pre-alignment runs from each) and keep the best-correlated success.
+      const GaussNewtonConfig& gn = config_.gauss_newton;
+      const bool wide =
+          gn.prealign_iterations > 0 &&
+          P.diagonal().head<3>().maxCoeff() > gn.prealign_min_sigma_m * gn.prealign_min_sigma_m;
+      // (All tiles empty: at the prediction, or where the search went; a start elsewhere in
+      // the prior may see the tanker.)
+      if (wide && (!res.ok() || res.correlation < gn.prealign_retry_correlation)) {
+        Eigen::SelfAdjointEigenSolver<Mat6> eig(P);
+        UpdateResult best = res;
+        auto good = [&](const UpdateResult& u) {
+          return u.ok() && u.correlation >= gn.prealign_retry_correlation;
+        };
+        for (int axis = kDof - 1; axis >= kDof - 2 && !good(best); --axis) {
+          for (double sign : {1.0, -1.0}) {
+            const Vec6 d = sign * std::sqrt(std::max(0.0, eig.eigenvalues()(axis))) *
+                           eig.eigenvectors().col(axis);
+            const RelativePose start = pivot.plus(predicted, d);
+            const Context c2{config_, start, pivot, P, llt.matrixL(), gray, t_s};
+            UpdateResult r2 = gauss_newton_search(c2, levels, UpdateResult{});
+            best.render_calls += r2.render_calls;
+            best.tiles_rendered += r2.tiles_rendered;
+            best.iterations += r2.iterations;
+            if (r2.ok() && (!best.ok() || r2.correlation > best.correlation)) {
+              r2.render_calls = best.render_calls;
+              r2.tiles_rendered = best.tiles_rendered;
+              r2.iterations = best.iterations;
+              best = std::move(r2);
+            }
+          }
+        }
+        res = std::move(best);
+      }
+      res = done(std::move(res));
+      return res;
     }
     case SearchKind::kSigmaPoint:
       return done(sigma_point_search(ctx, level(config_.sigma_point.downscale), std::move(r)));

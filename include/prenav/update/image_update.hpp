@@ -66,7 +66,7 @@ struct ThesisSearchConfig {
 struct GaussNewtonConfig {
   // Coarse to fine: levels L use downscales 2^(L-1), ..., 2, 1; each needs a renderer.
   std::vector<int> downscales{4, 2, 1};
-  std::vector<int> max_iterations{8, 6, 5};  // per level
+  std::vector<int> max_iterations{8, 6, 8};  // per level
   // Blur of each level (its own pixels): wider at the coarse levels widens the basin of
   // convergence; the finest level keeps the thesis's 1 px.
   std::vector<double> blur_sigma_px{2.0, 1.5, 1.0};
@@ -94,6 +94,25 @@ struct GaussNewtonConfig {
   double step_tolerance = 0.05;        // converged when every |step_k| < tol * fd_step_k * d
   double coarse_step_tolerance = 0.5;  // the same, on the levels before the finest
   double max_step_sigma = 2.0;         // trust region: |step| <= this many prior sigmas per axis
+  // Acquisition (a prior wider than the coarsest level's basin, e.g. thesis 4.2.2's 5 m / 2 deg
+  // initial error): before the levels, a silhouette pre-alignment on the coarsest level.
+  // Moments of the blurred gradient magnitude of the frame and of the rendered prediction
+  // (centroid -> bearing, log spread -> range, principal axis -> roll about the boresight)
+  // with their Jacobian from one 13-tile atlas per step, combined with the prior in a
+  // regularised Gauss-Newton step (4 features cannot fix 6 degrees of freedom alone).
+  // Runs when the prior's largest position sigma (pivot coordinates) exceeds
+  // prealign_min_sigma_m; 0 iterations disables it.
+  // R = k sigma_r^2 (J^T J)^-1 with sigma_r^2 = max(final residual per pixel, this^2), in the
+  // feature space (normalised intensity, unit variance): the rasterisation's edge error that a
+  // noise-free synthetic match leaves out of its residual (calibrated, see image_update.cpp).
+  double min_residual_sigma = 0.06;
+  int prealign_iterations = 6;
+  // ... and with such a prior a result that correlates with the frame less than this (a
+  // false basin: the same model matches at ~1, the mismatch scenario's FlightGear model at
+  // ~0.5, false matches of 4.2.2 at ~0.4) is searched again from the prior's sigma points;
+  // the best-correlated result wins.
+  double prealign_retry_correlation = 0.9;
+  double prealign_min_sigma_m = 4.0;
 };
 
 struct SigmaPointConfig {
@@ -117,10 +136,20 @@ struct UpdateConfig {
   double min_correlation = 0.3;   // normalised correlation of the best render and frame
   // Variance floor of R [m^2 x3, rad^2 x3]: what the model and the renderer can represent
   // (a perfect synthetic match would otherwise report R ~ 0).
+  // Calibrated with min_residual_sigma (test/update/r_calibration_test.cpp, see
+  // image_update.cpp): 1 mm, 1 mm, 2 mm, 0.002 deg.
   geo::Vec6 r_floor_sigma =
-      (geo::Vec6() << 0.005, 0.005, 0.01, 1.7453292519943e-4, 1.7453292519943e-4,
-       1.7453292519943e-4)
-          .finished();  // 0.01 deg
+      (geo::Vec6() << 0.001, 0.001, 0.002, 3.4906585039887e-5, 3.4906585039887e-5,
+       3.4906585039887e-5)
+          .finished();  // 0.002 deg
+  // Model uncertainty, added to R (every search): how well the predicted model represents the
+  // real tanker. A model (1 + e) times the real one about its origin renders exactly like the
+  // real one at s_c / (1 + e): the measured s_c is biased by -e s_c, so a scale sigma of
+  // model_scale_sigma adds model_scale_sigma^2 s_c s_c^T to the position block. Shape
+  // differences tilt the best fit: model_attitude_sigma per axis. Both 0 when the frames come
+  // from the predicted model itself.
+  double model_scale_sigma = 0.0;    // fraction
+  double model_attitude_sigma = 0.0;  // rad
   ThesisSearchConfig thesis;
   GaussNewtonConfig gauss_newton;
   SigmaPointConfig sigma_point;

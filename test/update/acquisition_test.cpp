@@ -1,0 +1,103 @@
+// Acquisition from a wide prior (thesis 4.2.2: lead initial error 5 m East and 2 deg roll)
+// and the calibration of the Gauss-Newton R (normalised measurement errors of unit variance).
+#include <prenav/render/batch_renderer.hpp>
+#include <prenav/update/image_update.hpp>
+
+#include <gtest/gtest.h>
+
+#include "update/test_poses.hpp"
+#include <cstdio>
+#include <memory>
+#include <random>
+
+namespace prenav::update {
+namespace {
+
+using testing::kDeg;
+
+struct Rig {
+  render::Mesh mesh;
+  std::unique_ptr<RendererPyramid> pyramid;
+};
+
+Rig& rig() {
+  static Rig* r = [] {
+    auto* rig = new Rig;
+    rig->mesh = render::load_model(std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
+    render::RendererConfig config;
+    config.camera = testing::test_camera();
+    config.near_m = 1.0;
+    config.far_m = 500.0;
+    rig->pyramid = std::make_unique<RendererPyramid>(config, rig->mesh, std::vector<int>{1, 2, 4});
+    return rig;
+  }();
+  return *r;
+}
+
+cv::Mat frame_at(const geo::RelativePose& truth) {
+  return rig().pyramid->levels()[0]->render({truth})[0].clone();
+}
+
+geo::Mat6 diag_cov(double sigma_m, double sigma_deg) {
+  geo::Vec6 s;
+  s << sigma_m, sigma_m, sigma_m, sigma_deg * kDeg, sigma_deg * kDeg, sigma_deg * kDeg;
+  return s.cwiseAbs2().asDiagonal();
+}
+
+// The lead rolled by roll_rad about its own x axis (through its origin) and moved lateral_m to
+// its right (camera x is the lead's y, see test_poses.hpp), as a boxplus perturbation.
+geo::Vec6 lateral_roll_offset(const geo::RelativePose& truth, double lateral_m, double roll_rad) {
+  geo::Vec6 d = geo::Vec6::Zero();
+  d(0) = lateral_m;
+  d.tail<3>() = roll_rad * (truth.C_L_c * geo::Vec3::UnitX());
+  return d;
+}
+
+class Acquisition : public ::testing::TestWithParam<int> {};
+
+// Thesis 4.2.2's initial error with its enlarged covariance (5 m, 2 deg 1-sigma): the
+// pre-alignment and the pyramid recover the issue-5 accuracy (5 cm, 0.1 deg) from it.
+TEST_P(Acquisition, FiveMetresLateralAndTwoDegreesRollAtPrecontact) {
+  const double sign = GetParam() == 0 ? 1.0 : -1.0;
+  const geo::RelativePose truth = testing::precontact_pose();
+  ImageUpdater updater(UpdateConfig{}, rig().pyramid->levels());
+  const geo::RelativePose predicted =
+      truth.boxplus(lateral_roll_offset(truth, sign * 5.0, sign * 2.0 * kDeg));
+  const UpdateResult r = updater.update(predicted, diag_cov(5.0, 2.0), frame_at(truth));
+  ASSERT_TRUE(r.ok()) << r.reason;
+  const geo::Vec6 e = r.measurement.pose.boxminus(truth);
+  EXPECT_LT(e.head<3>().norm(), 0.05);
+  EXPECT_LT(e.tail<3>().norm() / kDeg, 0.1);
+}
+INSTANTIATE_TEST_SUITE_P(Signs, Acquisition, ::testing::Values(0, 1));
+
+// A 2-sigma draw of 4.2.2's lateral error (10 m, 4 deg roll) under the prior the EKF gives
+// the first update of that scenario (its 5 m / 5 deg P0 seen in the camera's pivot
+// coordinates: 17.5 m across the boresight), within the same 5 cm / 0.1 deg.
+TEST_P(Acquisition, TenMetresLateralUnderTheFirstUpdatesPrior) {
+  const double sign = GetParam() == 0 ? 1.0 : -1.0;
+  const geo::RelativePose truth = testing::precontact_pose();
+  ImageUpdater updater(UpdateConfig{}, rig().pyramid->levels());
+  const geo::RelativePose predicted =
+      truth.boxplus(lateral_roll_offset(truth, sign * 10.0, sign * 4.0 * kDeg));
+  geo::Vec6 sigma;
+  sigma << 17.5, 7.6, 7.2, 1.4 * kDeg, 6.3 * kDeg, 3.5 * kDeg;
+  const UpdateResult r = updater.update(predicted, sigma.cwiseAbs2().asDiagonal(), frame_at(truth));
+  ASSERT_TRUE(r.ok()) << r.reason;
+  const geo::Vec6 e = r.measurement.pose.boxminus(truth);
+  EXPECT_LT(e.head<3>().norm(), 0.05);
+  EXPECT_LT(e.tail<3>().norm() / kDeg, 0.1);
+}
+
+// A frame of another place altogether (the prediction 15 m off with a tracking prior of 5 cm):
+// whatever the search settles on is a poor match and must come back as a status.
+TEST(Acquisition, FalseMatchIsAStatusNotAMeasurement) {
+  const geo::RelativePose truth = testing::precontact_pose();
+  ImageUpdater updater(UpdateConfig{}, rig().pyramid->levels());
+  const geo::RelativePose predicted = truth.boxplus(lateral_roll_offset(truth, 15.0, 0.0));
+  const UpdateResult r = updater.update(predicted, diag_cov(0.05, 0.1), frame_at(truth));
+  EXPECT_FALSE(r.ok()) << r.reason;
+}
+
+}  // namespace
+}  // namespace prenav::update
