@@ -29,8 +29,11 @@ filter:
     sigma_vx_m_per_s: 0.5
     psd_vy_m2_per_s3: 2.5e-3
     psd_vz_m2_per_s3: 2.5e-3
-    tau_roll_s: 10
-    sigma_roll_deg: 0.5
+    # The tanker holds its bank through the turn: roll decorrelates over minutes, and its
+    # spread must cover the 15 deg bank. The straight-flight tuning (10 s, 0.5 deg) pulls the
+    # predicted roll back toward wings-level at 1.5 deg/s, which the NIS gate then rejects.
+    tau_roll_s: 600
+    sigma_roll_deg: 20
     tau_pitch_s: 10
     sigma_pitch_deg: 0.3
     g_m_per_s2: 9.80665
