@@ -2,20 +2,31 @@
 //
 //   prenav_sim [CONFIG.yaml] [--runs N] [--seed S] [--out DIR] [--threads T] [--shard I/N]
 //   prenav_sim --merge DIR... [--out DIR]
+//   prenav_sim [CONFIG.yaml] --write-dataset DIR [--runs N] [--seed S] [--out DIR]
+//
+// --write-dataset DIR runs one run (the first selected: run 0, or the shard's first) recorded
+// as an ASL/EuRoC dataset in DIR (io/dataset.hpp: IMU, the frames the image update saw, truth,
+// initial state); `prenav_replay DIR --config CONFIG.yaml` reproduces that run's estimates.
 //
 // Per run DIR/runs/run_NNNN.csv (written as soon as the run finishes), then DIR/summary.json
 // and the plots DIR/plots/*.png (scripts/plot_sim.py, matplotlib). Exit status: 0 done,
-// 2 bad input (a config error names file:line:key), 1 a failure while running.
+// 2 bad input (a config error names file:line:key), 1 a failure while running, 128 + the
+// signal number after SIGINT or SIGTERM (130, 143): the finished runs' CSVs are kept and
+// DIR/summary.json summarises them, marked "partial": true.
 #include <prenav/io/config.hpp>
+#include <prenav/io/dataset.hpp>
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/progress.hpp>
+#include <prenav/sim/replay.hpp>
 #include <prenav/sim/scenario.hpp>
 #include <prenav/sim/summary.hpp>
 
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
 
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <optional>
@@ -29,6 +40,17 @@ using nlohmann::json;
 namespace {
 
 constexpr int kBadInput = 2;
+
+// Set by SIGINT / SIGTERM (a lock-free atomic is async-signal-safe); the ensemble stops
+// starting runs and abandons those in flight.
+std::atomic<bool> g_interrupted{false};
+volatile std::sig_atomic_t g_signal = 0;
+static_assert(std::atomic<bool>::is_always_lock_free);
+
+extern "C" void on_signal(int signo) {
+  g_signal = signo;
+  g_interrupted.store(true);
+}
 
 std::vector<std::string> config_dirs() {
   std::vector<std::string> dirs;
@@ -89,14 +111,32 @@ void print_summary(const json& s) {
                l["median"].get<double>(), l["p95"].get<double>(),
                s["updates"]["applied"].get<int>(), s["updates"]["attempted"].get<int>());
   }
+  if (s.contains("integrity")) {
+    const json& i = s["integrity"];
+    fmt::print(
+        "  updates: accepted {}, gated {}, no target {}, search failed {}, dropout {}; "
+        "divergent runs {}\n",
+        i["accepted"].get<int>(), i["gated"].get<int>(), i["no_target"].get<int>(),
+        i["search_failed"].get<int>(), i["dropout"].get<int>(), i["divergent_runs"].get<int>());
+    if (i["corrupted_frames"].get<int>() > 0) {
+      fmt::print("  corrupted frames {}, accepted {} ({:.1f}% rejected)\n",
+                 i["corrupted_frames"].get<int>(), i["corrupted_accepted"].get<int>(),
+                 100.0 * i["corrupted_rejected_fraction"].get<double>());
+    }
+    if (i["image_dropout_recovery_s"].is_number()) {
+      fmt::print("  back inside 1 sigma {:.1f} s after the image dropout\n",
+                 i["image_dropout_recovery_s"].get<double>());
+    }
+  }
   fmt::print("  wall {:.1f} s\n", s["wall_s"].get<double>());
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Monte Carlo simulation of vision-aided relative navigation behind a tanker "
-               "(predictive rendering, Weaver 2009 section 4.2)"};
+  CLI::App app{
+      "Monte Carlo simulation of vision-aided relative navigation behind a tanker "
+      "(predictive rendering, Weaver 2009 section 4.2)"};
   std::string config;
   std::optional<int> runs;
   std::optional<long> seed;
@@ -117,6 +157,9 @@ int main(int argc, char** argv) {
   app.add_option("--shard", shard_text, "run only shard I of N (0 <= I < N): runs r, r % N == I");
   app.add_option("--merge", merge_dirs, "join the shard output folders into one summary")
       ->expected(1, -1);
+  std::string dataset_dir;
+  app.add_option("--write-dataset", dataset_dir,
+                 "record one run (the first selected) as an ASL/EuRoC dataset in this folder");
   app.add_flag("--no-plots", no_plots, "skip the PNG plots");
   app.add_option("--plot-script", plot_script, "the matplotlib script that draws the plots");
   try {
@@ -132,7 +175,7 @@ int main(int argc, char** argv) {
 
   // ---- merge ------------------------------------------------------------------------------
   if (!merge_dirs.empty()) {
-    if (!config.empty() || !shard_text.empty() || runs || seed) {
+    if (!config.empty() || !shard_text.empty() || runs || seed || !dataset_dir.empty()) {
       fmt::print(stderr, "prenav_sim: --merge takes only shard folders (and --out)\n");
       return kBadInput;
     }
@@ -142,8 +185,9 @@ int main(int argc, char** argv) {
       if (out.empty()) out = "sim_out/" + summary["scenario"].get<std::string>() + "_merged";
       fs::create_directories(fs::path(out) / "runs");
       for (const auto& r : all) {
-        prenav::sim::write_run_csv((fs::path(out) / "runs" / prenav::sim::run_file_name(r.run_index)).string(),
-                                   summary["scenario"].get<std::string>(), r);
+        prenav::sim::write_run_csv(
+            (fs::path(out) / "runs" / prenav::sim::run_file_name(r.run_index)).string(),
+            summary["scenario"].get<std::string>(), r);
       }
       prenav::sim::write_json((fs::path(out) / "summary.json").string(), summary);
       print_summary(summary);
@@ -160,8 +204,9 @@ int main(int argc, char** argv) {
   if (config.empty()) {
     const auto found = find_default_scenario();
     if (!found) {
-      fmt::print(stderr, "prenav_sim: no CONFIG given and no scenarios/precontact_nav.yaml in the "
-                         "config folders ($PRENAV_CONFIG_DIR, {}/config, {})\n",
+      fmt::print(stderr,
+                 "prenav_sim: no CONFIG given and no scenarios/precontact_nav.yaml in the "
+                 "config folders ($PRENAV_CONFIG_DIR, {}/config, {})\n",
                  PRENAV_SOURCE_DIR, PRENAV_CONFIG_INSTALL_DIR);
       return kBadInput;
     }
@@ -190,7 +235,8 @@ int main(int argc, char** argv) {
       if (slash == std::string::npos) throw std::invalid_argument("no '/'");
       shard = std::stoi(shard_text.substr(0, slash), &used1);
       shards = std::stoi(shard_text.substr(slash + 1), &used2);
-      if (used1 != slash || used2 != shard_text.size() - slash - 1) throw std::invalid_argument("junk");
+      if (used1 != slash || used2 != shard_text.size() - slash - 1)
+        throw std::invalid_argument("junk");
       info.shard = shard_text;
     }
     indices = prenav::sim::shard_runs(scenario.runs, shard, shards);
@@ -216,18 +262,51 @@ int main(int argc, char** argv) {
                config, indices.size(), scenario.runs, scenario.seed, threads, out);
     const prenav::sim::MonteCarlo mc(scenario);
     prenav::sim::ProgressBar bar(static_cast<int>(indices.size()));
-    const std::vector<prenav::sim::RunResult> results =
-        mc.run_all(indices, threads, [&](const prenav::sim::RunResult& r) {
-          prenav::sim::write_run_csv(
-              (fs::path(out) / "runs" / prenav::sim::run_file_name(r.run_index)).string(),
-              scenario.name, r);
-          bar.tick();
-        });
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    const auto write_csv = [&](const prenav::sim::RunResult& r) {
+      prenav::sim::write_run_csv(
+          (fs::path(out) / "runs" / prenav::sim::run_file_name(r.run_index)).string(),
+          scenario.name, r);
+      bar.tick();
+    };
+    std::vector<prenav::sim::RunResult> results;
+    if (!dataset_dir.empty()) {
+      prenav::io::DatasetWriter writer(dataset_dir, prenav::sim::imu_sensor_info(scenario),
+                                       prenav::sim::camera_sensor_info(scenario));
+      results.push_back(mc.run(indices.front(), writer));
+      writer.close();
+      write_csv(results.back());
+      fmt::print("prenav_sim: run {} written as a dataset to {}\n", indices.front(), dataset_dir);
+    } else {
+      results = mc.run_all(indices, threads, write_csv, &g_interrupted);
+    }
     bar.finish();
     const double wall_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-    const json summary = prenav::sim::summarize(info, results, wall_s);
+    const bool interrupted = g_interrupted.load();
+    json summary;
+    if (!results.empty()) {
+      summary = prenav::sim::summarize(info, results, wall_s);
+    } else {
+      summary = {{"scenario", info.scenario}, {"runs", 0}, {"wall_s", wall_s}};
+    }
+    if (interrupted) {
+      const int signo = static_cast<int>(g_signal);
+      summary["partial"] = true;
+      summary["interrupted_by"] =
+          signo == SIGINT ? "SIGINT" : (signo == SIGTERM ? "SIGTERM" : "signal");
+      summary["runs_requested"] = indices.size();
+    }
     prenav::sim::write_json((fs::path(out) / "summary.json").string(), summary);
+    if (interrupted) {
+      fmt::print(stderr,
+                 "\nprenav_sim: interrupted ({}): {} of {} runs finished; their CSVs and a partial "
+                 "summary are in {}\n",
+                 summary["interrupted_by"].get<std::string>(), results.size(), indices.size(), out);
+      if (!results.empty()) print_summary(summary);
+      return 128 + (g_signal != 0 ? static_cast<int>(g_signal) : SIGINT);
+    }
     print_summary(summary);
   } catch (const prenav::io::ConfigError& e) {
     // A model sidecar is read when the ensemble starts.

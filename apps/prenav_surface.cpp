@@ -57,8 +57,9 @@ RelativePose camera_pose(const Vec3& p_cam_L, double pitch_up_rad) {
 RelativePose perturbed(const RelativePose& truth, const Vec3& t_L, const Vec3& phi_L,
                        const Vec3& pivot_L) {
   const Mat3 E = prenav::geo::exp_so3(truth.C_L_c * phi_L);
-  return RelativePose{truth.s_c + truth.C_L_c * t_L - (E - Mat3::Identity()) * truth.C_L_c * pivot_L,
-                      E * truth.C_L_c};
+  return RelativePose{
+      truth.s_c + truth.C_L_c * t_L - (E - Mat3::Identity()) * truth.C_L_c * pivot_L,
+      E * truth.C_L_c};
 }
 
 int dof_index(const std::string& name) {
@@ -234,10 +235,9 @@ int main(int argc, char** argv) {
     const Vec3 nozzle = prenav::dynamics::FormationGeometry{}.nozzle_L_m();
 
     for (const Job& job : jobs) {
-      const RelativePose truth =
-          camera_pose(nozzle + (job.position == "precontact" ? Vec3(-20.0, 0.0, 6.0)
-                                                             : Vec3(-15.0, 0.0, 3.0)),
-                      28.0 * kDeg);
+      const RelativePose truth = camera_pose(
+          nozzle + (job.position == "precontact" ? Vec3(-20.0, 0.0, 6.0) : Vec3(-15.0, 0.0, 3.0)),
+          28.0 * kDeg);
       prenav::vision::MetricConfig metric = ucfg.metric;
       metric.metric = job.metric;
       const cv::Mat frame = renderer.render({truth}).tile(0).clone();

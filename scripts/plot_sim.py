@@ -35,7 +35,7 @@ def read_run(path):
             data.setdefault(key, []).append(value)
     out = {}
     for key, values in data.items():
-        if key == "status":
+        if key in ("status", "fault"):
             out[key] = values
         else:
             out[key] = np.array([float(v) for v in values])

@@ -1,10 +1,11 @@
 #include <prenav/filter/config.hpp>
-
 #include <prenav/io/config.hpp>
 
 #include <fmt/format.h>
 
 #include <filesystem>
+#include <stdexcept>
+#include <string>
 
 namespace prenav::filter {
 
@@ -57,32 +58,63 @@ IntegrityConfig load_integrity_config(const io::ConfigNode& node) {
 FilterConfig load_filter_config(const io::ConfigNode& node,
                                 const std::vector<std::string>& config_dirs) {
   FilterConfig c;
-  c.filter_rate_hz = node.get_positive("filter_rate_hz");
-  c.imu = ins::load_imu_preset(ins::find_imu_preset(node.get_string("imu_preset"), config_dirs));
+  c.filter_rate_hz = node.get_in_range("filter_rate_hz", 1e-3, 1000.0);
+  std::string preset;
+  try {
+    preset = ins::find_imu_preset(node.get_string("imu_preset"), config_dirs);
+  } catch (const io::ConfigError&) {
+    throw;
+  } catch (const std::runtime_error& e) {
+    // Not found: locate the error at the key that names it (the message lists the folders
+    // searched and the presets available).
+    node.fail("imu_preset", e.what());
+  }
+  c.imu = ins::load_imu_preset(preset);
+  // The covariance steps once per filter period, and a period ends on an IMU sample: a rate
+  // above the IMU's would silently run at the IMU's.
+  if (c.filter_rate_hz * c.imu.sample_interval_s > 1.0 + 1e-9) {
+    node.fail("filter_rate_hz",
+              fmt::format("must not exceed the IMU rate ({} Hz of '{}'), got {}",
+                          1.0 / c.imu.sample_interval_s, c.imu.name, c.filter_rate_hz));
+  }
 
   const io::ConfigNode cam = node.child("camera");
-  c.camera = CameraMount::from_boresight_rpy(cam.get_vec3("lever_arm_W_m"),
-                                             cam.get_vec3("boresight_rpy_deg") * kRadPerDeg);
+  const Vec3 lever = cam.get_vec3("lever_arm_W_m");
+  // The camera is on the receiver's airframe: metres, not kilometres (a unit slip).
+  if (lever.cwiseAbs().maxCoeff() > 100.0) {
+    cam.fail("lever_arm_W_m", "every component must be within +/-100 m of the wing's origin");
+  }
+  const Vec3 rpy_deg = cam.get_vec3("boresight_rpy_deg");
+  if (rpy_deg.cwiseAbs().maxCoeff() > 360.0) {
+    cam.fail("boresight_rpy_deg", "angles in degrees, each within +/-360");
+  }
+  c.camera = CameraMount::from_boresight_rpy(lever, rpy_deg * kRadPerDeg);
   cam.finish();
 
   const io::ConfigNode lead = node.child("lead_model");
   LeadModelConfig& m = c.lead;
-  m.vx_ref_m_per_s = lead.get_nonnegative("vx_ref_m_per_s");
+  m.vx_ref_m_per_s = lead.get_in_range("vx_ref_m_per_s", 0.0, 1000.0);
   m.tau_vx_s = lead.get_positive("tau_vx_s");
-  m.sigma_vx_m_per_s = lead.get_nonnegative("sigma_vx_m_per_s");
+  m.sigma_vx_m_per_s = lead.get_in_range("sigma_vx_m_per_s", 0.0, 100.0);
   m.psd_vy_m2_per_s3 = lead.get_nonnegative("psd_vy_m2_per_s3");
   m.psd_vz_m2_per_s3 = lead.get_nonnegative("psd_vz_m2_per_s3");
   m.tau_roll_s = lead.get_positive("tau_roll_s");
   m.sigma_roll_rad = lead.get_in_range("sigma_roll_deg", 0.0, 90.0) * kRadPerDeg;
   m.tau_pitch_s = lead.get_positive("tau_pitch_s");
   m.sigma_pitch_rad = lead.get_in_range("sigma_pitch_deg", 0.0, 90.0) * kRadPerDeg;
-  m.g_m_per_s2 = lead.get_positive("g_m_per_s2");
+  // Gravity on Earth: 9.78 (equator) to 9.83 (poles) at sea level, 9.72 at 30 km.
+  m.g_m_per_s2 = lead.get_in_range("g_m_per_s2", 9.7, 9.9);
   lead.finish();
 
   const io::ConfigNode init = node.child("initial_uncertainty");
   InitialUncertainty& u = c.initial;
   u.position_m = init.get_positive("position_m");
+  if (u.position_m > 1e4)
+    init.fail("position_m", fmt::format("must be <= 10000 m, got {}", u.position_m));
   u.velocity_m_per_s = init.get_positive("velocity_m_per_s");
+  if (u.velocity_m_per_s > 100.0) {
+    init.fail("velocity_m_per_s", fmt::format("must be <= 100 m/s, got {}", u.velocity_m_per_s));
+  }
   u.roll_pitch_rad = init.get_in_range("roll_pitch_deg", 1e-9, 90.0) * kRadPerDeg;
   u.heading_rad = init.get_in_range("heading_deg", 1e-9, 180.0) * kRadPerDeg;
   init.finish();

@@ -1,5 +1,5 @@
 #include <prenav/filter/ekf.hpp>
-
+#include <prenav/filter/health.hpp>
 #include <prenav/filter/model.hpp>
 #include <prenav/geo/earth.hpp>
 
@@ -66,7 +66,7 @@ void RelativeNavFilter::propagate_covariance() {
   PhiP.noalias() = Phi * P_;
   P_.noalias() = PhiP * Phi.transpose();
   P_ += Qd;
-  P_ = 0.5 * (P_ + P_.transpose()).eval();
+  enforce_covariance();
   pending_dt_s_ = 0.0;
   dv_n_sum_.setZero();
   C_e_n_ = C_e_n_at(x_.wing.p_eb_e);
@@ -99,7 +99,7 @@ UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
   Mat24x6 KR;
   KR.noalias() = K * z.R;
   P_.noalias() += KR * K.transpose();
-  P_ = 0.5 * (P_ + P_.transpose()).eval();
+  enforce_covariance();
 
   // Feedback and reset: the estimated error goes into the nominal and the error state's mean
   // returns to zero. The reset's Jacobian is I to first order (for psi it is
@@ -109,6 +109,44 @@ UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
   C_e_n_ = C_e_n_at(x_.wing.p_eb_e);
   result.applied = true;
   return result;
+}
+
+UpdateResult RelativeNavFilter::evaluate(const geo::RelativePoseMeasurement& z) {
+  propagate_covariance();
+  UpdateResult result;
+  const Mat6x24 Hx = measurement_jacobian(x_, config_.camera);
+  result.innovation = z.pose.boxminus(predicted_measurement());
+  // The same operations as update(), so the gate sees bit for bit the NIS update() will.
+  Mat6x24 HP;
+  HP.noalias() = Hx * P_;
+  result.S.noalias() = HP * Hx.transpose();
+  result.S += z.R;
+  result.S = 0.5 * (result.S + result.S.transpose()).eval();
+  const Eigen::LLT<Mat6> llt(result.S);
+  if (llt.info() == Eigen::Success) {
+    result.nis = result.innovation.dot(llt.solve(result.innovation));
+  }
+  return result;
+}
+
+void RelativeNavFilter::inflate_covariance(double factor) {
+  if (!(factor >= 1.0)) return;  // never shrink: that would be overconfidence by fiat
+  P_ *= factor;
+}
+
+void RelativeNavFilter::enforce_covariance() {
+  // Joseph form and symmetrisation keep P symmetric PSD in exact arithmetic; round-off after
+  // many tight updates can still push an eigenvalue below zero, which this repairs.
+  switch (enforce_symmetric_pd(P_)) {
+    case CovarianceCheck::kOk:
+      break;
+    case CovarianceCheck::kRepaired:
+      ++covariance_repairs_;
+      break;
+    case CovarianceCheck::kNonFinite:
+      covariance_finite_ = false;
+      break;
+  }
 }
 
 RelativeNavSolution RelativeNavFilter::state() const {

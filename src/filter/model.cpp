@@ -1,5 +1,4 @@
 #include <prenav/filter/model.hpp>
-
 #include <prenav/geo/earth.hpp>
 
 #include <unsupported/Eigen/MatrixFunctions>
@@ -41,8 +40,8 @@ void propagate_lead(LeadState& lead, const LeadModelConfig& model, double vx_ref
   lead.t_s += dt_s;
 }
 
-void error_dynamics(const NominalState& x, const Vec3& f_ib_n, const FilterConfig& config,
-                    Mat24& F, Mat24x18& G) {
+void error_dynamics(const NominalState& x, const Vec3& f_ib_n, const FilterConfig& config, Mat24& F,
+                    Mat24x18& G) {
   using geo::skew;
   const geo::Lla lla_W = geo::ecef_to_lla(x.wing.p_eb_e);
   const Mat3 C_n_e = geo::C_n_e(lla_W.lat_rad, lla_W.lon_rad);

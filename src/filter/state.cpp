@@ -1,5 +1,4 @@
 #include <prenav/filter/state.hpp>
-
 #include <prenav/geo/earth.hpp>
 
 #include <cmath>
@@ -15,13 +14,13 @@ Mat3 C_n_e_at(const Vec3& p_e) {
 
 // The frames and quantities that H, the relative Jacobians and F all need.
 struct Geometry {
-  Mat3 C_n_e;    // NED at the estimated wing position -> ECEF
-  Mat3 C_nL_e;   // NED at the estimated lead position -> ECEF
-  Mat3 M;        // nL -> n  (= C_e_n C_nL_e, identity to ~1e-6 rad at formation distances)
-  Mat3 C_n_W;    // n -> wing body
-  Vec3 r_n;      // C_e_n (p_L - p_W)
-  Mat3 T_L;      // NED rotation per metre of lead displacement, in nL
-  Mat3 E_L;      // Euler-rate matrix of the lead attitude (in nL)
+  Mat3 C_n_e;   // NED at the estimated wing position -> ECEF
+  Mat3 C_nL_e;  // NED at the estimated lead position -> ECEF
+  Mat3 M;       // nL -> n  (= C_e_n C_nL_e, identity to ~1e-6 rad at formation distances)
+  Mat3 C_n_W;   // n -> wing body
+  Vec3 r_n;     // C_e_n (p_L - p_W)
+  Mat3 T_L;     // NED rotation per metre of lead displacement, in nL
+  Mat3 E_L;     // Euler-rate matrix of the lead attitude (in nL)
 };
 
 Geometry geometry(const NominalState& x) {

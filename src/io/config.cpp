@@ -16,6 +16,32 @@ std::string locate(const std::string& file, int line, const std::string& key) {
   return key.empty() ? fmt::format("{}:{}", file, line) : fmt::format("{}:{}: {}", file, line, key);
 }
 
+// Every mapping key must be a plain word and appear once: the getters look keys up by name,
+// so a sequence used as a key or a repeated key would otherwise be silently unreachable.
+void check_keys(const YAML::Node& node, const std::string& file, const std::string& path) {
+  if (node.IsSequence()) {
+    for (const auto& item : node) {
+      check_keys(item, file, path);
+    }
+    return;
+  }
+  if (!node.IsMap()) {
+    return;
+  }
+  std::set<std::string> seen;
+  for (const auto& kv : node) {
+    if (!kv.first.IsScalar()) {
+      throw ConfigError(file, kv.first.Mark().line + 1, path, "a key must be a plain word");
+    }
+    const std::string key = kv.first.Scalar();
+    const std::string key_path = path.empty() ? key : path + "." + key;
+    if (!seen.insert(key).second) {
+      throw ConfigError(file, kv.first.Mark().line + 1, key_path, "duplicate key");
+    }
+    check_keys(kv.second, file, key_path);
+  }
+}
+
 }  // namespace
 
 ConfigError::ConfigError(std::string file, int line, std::string key, const std::string& what)
@@ -61,6 +87,7 @@ ConfigNode ConfigNode::load_string(const std::string& text, const std::string& n
   if (!root.IsMap()) {
     throw ConfigError(name, root.Mark().line + 1, "", "the top level must be a mapping of keys");
   }
+  check_keys(root, name, "");
   return ConfigNode(name, "", root);
 }
 

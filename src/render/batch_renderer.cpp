@@ -108,7 +108,8 @@ GLuint compile(GLenum stage, const std::string& header, const fs::path& path) {
 
 void check_gl(const char* what) {
   const GLenum e = glGetError();
-  if (e != GL_NO_ERROR) throw std::runtime_error(fmt::format("OpenGL error 0x{:04X} in {}", e, what));
+  if (e != GL_NO_ERROR)
+    throw std::runtime_error(fmt::format("OpenGL error 0x{:04X} in {}", e, what));
 }
 
 struct Vertex {
@@ -197,12 +198,11 @@ struct BatchRenderer::Impl {
     const int gl_tiles = std::min<int>(max_layers, max_block / 64);
     if (config.max_tiles < 1 || config.max_tiles > gl_tiles) {
       throw std::invalid_argument(fmt::format("renderer max_tiles {} outside 1..{} ({})",
-                                              config.max_tiles, gl_tiles,
-                                              context.description()));
+                                              config.max_tiles, gl_tiles, context.description()));
     }
     if (w > max_size || h > max_size) {
-      throw std::invalid_argument(fmt::format("tile {}x{} exceeds GL_MAX_TEXTURE_SIZE {}", w, h,
-                                              max_size));
+      throw std::invalid_argument(
+          fmt::format("tile {}x{} exceeds GL_MAX_TEXTURE_SIZE {}", w, h, max_size));
     }
     max_tiles = config.max_tiles;
 
@@ -344,8 +344,8 @@ struct BatchRenderer::Impl {
     if (texture_views) {
       glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, internal, w, h, max_tiles);
     } else {
-      glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, static_cast<GLint>(internal), w, h, max_tiles, 0,
-                   format, type, nullptr);
+      glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, static_cast<GLint>(internal), w, h, max_tiles, 0, format,
+                   type, nullptr);
     }
     glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
     glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
@@ -436,8 +436,8 @@ struct BatchRenderer::Impl {
     if (wait == GL_WAIT_FAILED) throw std::runtime_error("render: glClientWaitSync failed");
     unsigned char* pixels = static_cast<unsigned char*>(mapped);
     if (mapped == nullptr) {
-      const void* src = glMapBufferRange(GL_PIXEL_PACK_BUFFER, 0,
-                                         static_cast<GLsizeiptr>(bytes), GL_MAP_READ_BIT);
+      const void* src = glMapBufferRange(GL_PIXEL_PACK_BUFFER, 0, static_cast<GLsizeiptr>(bytes),
+                                         GL_MAP_READ_BIT);
       if (src == nullptr) throw std::runtime_error("render: cannot map the readback buffer");
       std::memcpy(owned.data(), src, bytes);
       glUnmapBuffer(GL_PIXEL_PACK_BUFFER);

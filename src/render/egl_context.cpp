@@ -25,8 +25,8 @@ bool has_word(const char* list, const std::string& word) {
 }
 
 std::string call_message(const std::string& call, int code, const std::string& detail) {
-  std::string m = fmt::format("EGL call {} failed: EGL error 0x{:04X} ({})", call, code,
-                              egl_error_name(code));
+  std::string m =
+      fmt::format("EGL call {} failed: EGL error 0x{:04X} ({})", call, code, egl_error_name(code));
   if (!detail.empty()) m += ": " + detail;
   return m;
 }
@@ -40,22 +40,38 @@ EglError::EglError(const std::string& call, int egl_error, const std::string& de
 
 const char* egl_error_name(int code) {
   switch (code) {
-    case EGL_SUCCESS: return "EGL_SUCCESS";
-    case EGL_NOT_INITIALIZED: return "EGL_NOT_INITIALIZED";
-    case EGL_BAD_ACCESS: return "EGL_BAD_ACCESS";
-    case EGL_BAD_ALLOC: return "EGL_BAD_ALLOC";
-    case EGL_BAD_ATTRIBUTE: return "EGL_BAD_ATTRIBUTE";
-    case EGL_BAD_CONFIG: return "EGL_BAD_CONFIG";
-    case EGL_BAD_CONTEXT: return "EGL_BAD_CONTEXT";
-    case EGL_BAD_CURRENT_SURFACE: return "EGL_BAD_CURRENT_SURFACE";
-    case EGL_BAD_DISPLAY: return "EGL_BAD_DISPLAY";
-    case EGL_BAD_MATCH: return "EGL_BAD_MATCH";
-    case EGL_BAD_NATIVE_PIXMAP: return "EGL_BAD_NATIVE_PIXMAP";
-    case EGL_BAD_NATIVE_WINDOW: return "EGL_BAD_NATIVE_WINDOW";
-    case EGL_BAD_PARAMETER: return "EGL_BAD_PARAMETER";
-    case EGL_BAD_SURFACE: return "EGL_BAD_SURFACE";
-    case EGL_CONTEXT_LOST: return "EGL_CONTEXT_LOST";
-    default: return "unknown";
+    case EGL_SUCCESS:
+      return "EGL_SUCCESS";
+    case EGL_NOT_INITIALIZED:
+      return "EGL_NOT_INITIALIZED";
+    case EGL_BAD_ACCESS:
+      return "EGL_BAD_ACCESS";
+    case EGL_BAD_ALLOC:
+      return "EGL_BAD_ALLOC";
+    case EGL_BAD_ATTRIBUTE:
+      return "EGL_BAD_ATTRIBUTE";
+    case EGL_BAD_CONFIG:
+      return "EGL_BAD_CONFIG";
+    case EGL_BAD_CONTEXT:
+      return "EGL_BAD_CONTEXT";
+    case EGL_BAD_CURRENT_SURFACE:
+      return "EGL_BAD_CURRENT_SURFACE";
+    case EGL_BAD_DISPLAY:
+      return "EGL_BAD_DISPLAY";
+    case EGL_BAD_MATCH:
+      return "EGL_BAD_MATCH";
+    case EGL_BAD_NATIVE_PIXMAP:
+      return "EGL_BAD_NATIVE_PIXMAP";
+    case EGL_BAD_NATIVE_WINDOW:
+      return "EGL_BAD_NATIVE_WINDOW";
+    case EGL_BAD_PARAMETER:
+      return "EGL_BAD_PARAMETER";
+    case EGL_BAD_SURFACE:
+      return "EGL_BAD_SURFACE";
+    case EGL_CONTEXT_LOST:
+      return "EGL_CONTEXT_LOST";
+    default:
+      return "unknown";
   }
 }
 
@@ -69,9 +85,12 @@ EglPlatform egl_platform_from_string(const std::string& word) {
 
 const char* to_string(EglPlatform platform) {
   switch (platform) {
-    case EglPlatform::Auto: return "auto";
-    case EglPlatform::Surfaceless: return "surfaceless";
-    case EglPlatform::Device: return "device";
+    case EglPlatform::Auto:
+      return "auto";
+    case EglPlatform::Surfaceless:
+      return "surfaceless";
+    case EglPlatform::Device:
+      return "device";
   }
   return "?";
 }
@@ -103,8 +122,7 @@ std::map<std::pair<int, void*>, std::weak_ptr<EglContext::Display>>& display_reg
 
 std::vector<Candidate> candidates(EglPlatform requested, const char* client_ext) {
   const bool platform_base = has_word(client_ext, "EGL_EXT_platform_base");
-  const bool surfaceless =
-      platform_base && has_word(client_ext, "EGL_MESA_platform_surfaceless");
+  const bool surfaceless = platform_base && has_word(client_ext, "EGL_MESA_platform_surfaceless");
   const bool device_platform = platform_base && has_word(client_ext, "EGL_EXT_platform_device") &&
                                (has_word(client_ext, "EGL_EXT_device_enumeration") ||
                                 has_word(client_ext, "EGL_EXT_device_base"));
@@ -118,8 +136,8 @@ std::vector<Candidate> candidates(EglPlatform requested, const char* client_ext)
     if (n > 0 && eglQueryDevicesEXT(n, devices.data(), &n) != EGL_TRUE) {
       throw EglError("eglQueryDevicesEXT", eglGetError());
     }
-    const bool query = has_word(client_ext, "EGL_EXT_device_query") ||
-                       has_word(client_ext, "EGL_EXT_device_base");
+    const bool query =
+        has_word(client_ext, "EGL_EXT_device_query") || has_word(client_ext, "EGL_EXT_device_base");
     for (EGLint i = 0; i < n; ++i) {
       const char* ext = query ? eglQueryDeviceStringEXT(devices[i], EGL_EXTENSIONS) : nullptr;
       std::string name = fmt::format("device {}", i);
@@ -213,9 +231,8 @@ EglContext::EglContext(EglPlatform platform) {
     EGLint n = 0;
     if (eglChooseConfig(dpy, attribs, &config, 1, &n) != EGL_TRUE || n < 1) {
       const EGLint code = eglGetError();
-      throw EglError("eglChooseConfig(EGL_OPENGL_BIT)", n < 1 && code == EGL_SUCCESS
-                                                            ? EGL_BAD_CONFIG
-                                                            : code,
+      throw EglError("eglChooseConfig(EGL_OPENGL_BIT)",
+                     n < 1 && code == EGL_SUCCESS ? EGL_BAD_CONFIG : code,
                      "no OpenGL-capable config");
     }
   }

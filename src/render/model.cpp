@@ -30,7 +30,8 @@ std::string lower(std::string s) {
 Mesh import_file(const std::string& path, float default_temperature) {
   Assimp::Importer importer;
   importer.SetPropertyFloat(AI_CONFIG_PP_GSN_MAX_SMOOTHING_ANGLE, 60.0f);
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_LINE | aiPrimitiveType_POINT);
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                              aiPrimitiveType_LINE | aiPrimitiveType_POINT);
   const unsigned flags = aiProcess_Triangulate | aiProcess_GenSmoothNormals |
                          aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
                          aiProcess_SortByPType;
@@ -93,13 +94,14 @@ Eigen::Matrix3f parse_axes(const io::ConfigNode& node) {
       w = w.substr(1);
     }
     if (row >= 3 || w.size() != 1 || w[0] < 'x' || w[0] > 'z' || used[w[0] - 'x']) {
-      node.fail("axes_L", "must name each file axis once, signed, e.g. \"-x y -z\"; got \"" +
-                              text + "\"");
+      node.fail("axes_L",
+                "must name each file axis once, signed, e.g. \"-x y -z\"; got \"" + text + "\"");
     }
     used[w[0] - 'x'] = true;
     A(row++, w[0] - 'x') = sign;
   }
-  if (row != 3) node.fail("axes_L", "needs three signed axes, e.g. \"-x y -z\"; got \"" + text + "\"");
+  if (row != 3)
+    node.fail("axes_L", "needs three signed axes, e.g. \"-x y -z\"; got \"" + text + "\"");
   return A;
 }
 
@@ -136,10 +138,10 @@ Mesh load_model(const std::string& sidecar_yaml_or_model_path) {
   if (ext != ".yaml" && ext != ".yml") {
     sidecar.replace_extension(".yaml");
     if (!fs::exists(sidecar)) {
-      throw std::runtime_error(fmt::format(
-          "model '{}' has no sidecar '{}' giving its axes, units and origin (see "
-          "prenav/render/model.hpp)",
-          sidecar_yaml_or_model_path, sidecar.string()));
+      throw std::runtime_error(
+          fmt::format("model '{}' has no sidecar '{}' giving its axes, units and origin (see "
+                      "prenav/render/model.hpp)",
+                      sidecar_yaml_or_model_path, sidecar.string()));
     }
   }
   const io::ConfigNode node = io::ConfigNode::load_file(sidecar.string());

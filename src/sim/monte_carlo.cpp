@@ -1,8 +1,10 @@
 #include <prenav/dynamics/formation.hpp>
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/filter/ekf.hpp>
+#include <prenav/filter/health.hpp>
 #include <prenav/filter/state.hpp>
 #include <prenav/ins/imu_simulator.hpp>
+#include <prenav/io/dataset.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/render/model.hpp>
 #include <prenav/sim/monte_carlo.hpp>
@@ -37,8 +39,15 @@ std::uint64_t splitmix64(std::uint64_t x) {
 }
 
 // Independent streams of one run: IMU errors, initial errors, sensor noise.
-enum Stream : std::uint64_t { kImuStream = 1, kInitialStream = 2, kSensorStream = 3 };
-std::uint64_t stream_seed(std::uint64_t run_seed, Stream s) { return splitmix64(run_seed ^ (s << 56)); }
+enum Stream : std::uint64_t {
+  kImuStream = 1,
+  kInitialStream = 2,
+  kSensorStream = 3,
+  kFaultStream = 4
+};
+std::uint64_t stream_seed(std::uint64_t run_seed, Stream s) {
+  return splitmix64(run_seed ^ (s << 56));
+}
 
 double wrap_deg(double a) {
   a = std::fmod(a + 180.0, 360.0);
@@ -120,9 +129,9 @@ class TruthTables {
   double t0_s = 0.0;
   std::vector<ins::ImuSample> ideal;  // ideal[i - 1] ends at step i
   std::vector<Epoch> epochs;
-  std::vector<filter::NominalState> nominal;           // truth at the epochs
-  std::vector<filter::RelativeNavSolution> solution;   // ...
-  std::vector<geo::RelativePose> pose;                 // lead in the camera, truth
+  std::vector<filter::NominalState> nominal;          // truth at the epochs
+  std::vector<filter::RelativeNavSolution> solution;  // ...
+  std::vector<geo::RelativePose> pose;                // lead in the camera, truth
   filter::NominalState initial;
 };
 
@@ -174,12 +183,37 @@ std::unique_ptr<SensorRig> MonteCarlo::make_rig() const {
   return std::make_unique<SensorRig>(scenario_.image, meshes_->predicted, meshes_->truth);
 }
 
+namespace {
+
+// The integrity monitor's view of an image update that produced no measurement.
+filter::UpdateHealth health_of(update::UpdateStatus s) {
+  switch (s) {
+    case update::UpdateStatus::kInvalidFrame:
+    case update::UpdateStatus::kNoTarget:
+    case update::UpdateStatus::kAllTilesEmpty:
+      return filter::UpdateHealth::kNoTarget;
+    default:
+      return filter::UpdateHealth::kSearchFailed;
+  }
+}
+
+// A run abandoned because the ensemble was interrupted (never escapes run_all).
+struct Interrupted {};
+
+}  // namespace
+
 RunResult MonteCarlo::run(int run_index) const {
   const std::unique_ptr<SensorRig> rig = make_rig();
   return run_with(run_index, rig.get());
 }
 
-RunResult MonteCarlo::run_with(int run_index, SensorRig* rig) const {
+RunResult MonteCarlo::run(int run_index, io::DatasetWriter& dataset) const {
+  const std::unique_ptr<SensorRig> rig = make_rig();
+  return run_with(run_index, rig.get(), nullptr, &dataset);
+}
+
+RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<bool>* interrupt,
+                               io::DatasetWriter* dataset) const {
   const Scenario& s = scenario_;
   const TruthTables& T = *truth_;
   RunResult out;
@@ -210,9 +244,18 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig) const {
     }
   }
   // truth = estimate [+] dx, so the estimate is the truth moved by -dx (to first order).
-  filter::RelativeNavFilter ekf(s.filter, filter::boxplus(T.initial, -dx0), P0);
+  filter::NominalState x0 = filter::boxplus(T.initial, -dx0);
+  // Recording: the estimate starts from the initial state as the dataset holds it.
+  if (dataset != nullptr) x0 = dataset->write_initial_state(x0, &P0);
+  filter::RelativeNavFilter ekf(s.filter, x0, P0);
   ins::ImuSimulator imu(s.filter.imu, stream_seed(out.run_seed, kImuStream));
   std::mt19937_64 sensor_rng(stream_seed(out.run_seed, kSensorStream));
+  // Faults draw from their own stream: a scenario without faults is unchanged by them.
+  std::mt19937_64 fault_rng(stream_seed(out.run_seed, kFaultStream));
+  const FaultConfig& faults = s.faults;
+  filter::IntegrityMonitor monitor(s.filter.integrity);
+  ins::ImuSample held;  // the last good IMU sample (an IMU dropout holds its rates)
+  bool have_held = false;
 
   const auto draw6 = [&](const geo::Vec6& sigma) {
     geo::Vec6 n;
@@ -224,19 +267,52 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig) const {
   long step = 0;
   for (std::size_t e = 0; e < T.epochs.size(); ++e) {
     const Epoch& ep = T.epochs[e];
+    if (interrupt != nullptr && interrupt->load()) throw Interrupted{};
     for (; step < ep.step; ++step) {
-      ekf.propagate(imu.corrupt(T.ideal[static_cast<std::size_t>(step)]));
+      ins::ImuSample sample = imu.corrupt(T.ideal[static_cast<std::size_t>(step)]);
+      if (faults.imu_dropout.contains(sample.t_s - T.t0_s) && have_held) {
+        ins::ImuSample h = held;
+        h.t_s = sample.t_s;
+        h.dtheta_ib_b *= sample.dt_s / held.dt_s;
+        h.dv_ib_b *= sample.dt_s / held.dt_s;
+        h.dt_s = sample.dt_s;
+        sample = h;
+      } else {
+        held = sample;
+        have_held = true;
+      }
+      // Recording: the estimator sees the sample the replay will rebuild from the dataset.
+      if (dataset != nullptr) sample = dataset->write_imu(sample);
+      ekf.propagate(sample);
     }
     RunSample row;
     row.nis = kNaN;
     row.latency_ms = kNaN;
     if (ep.sensor) {
       const double t_s = ekf.nominal().wing.t_s;
-      const geo::RelativePose& truth_pose = T.pose[e];
+      FrameFault fault =
+          faults.any() ? draw_frame_fault(faults, t_s - T.t0_s, fault_rng) : FrameFault::kNone;
+      // A pose sensor has no pixels to occlude.
+      if (fault == FrameFault::kOccluded && s.sensor == SensorKind::kSynthetic) {
+        fault = FrameFault::kNone;
+      }
+      row.fault = fault_name(fault);
+      // A stale frame shows the pose of age_s earlier (the latest epoch at or before then).
+      std::size_t pose_epoch = e;
+      if (fault == FrameFault::kStale) {
+        const double t_then = T.solution[e].t_s - faults.stale_age_s;
+        while (pose_epoch > 0 && T.solution[pose_epoch].t_s > t_then + 1e-9) --pose_epoch;
+      }
+      const geo::RelativePose& truth_pose = T.pose[pose_epoch];
       const auto start = std::chrono::steady_clock::now();
       geo::RelativePoseMeasurement z;
       bool have = false;
-      if (s.sensor == SensorKind::kSynthetic) {
+      if (fault == FrameFault::kDropout) {
+        row.status = "dropout";  // no frame: nothing attempted
+      } else if (s.sensor == SensorKind::kSynthetic && fault == FrameFault::kBlank) {
+        row.status = update::status_name(update::UpdateStatus::kNoTarget);
+        monitor.record(filter::UpdateHealth::kNoTarget);
+      } else if (s.sensor == SensorKind::kSynthetic) {
         z.t_s = t_s;
         z.pose = truth_pose.boxplus(draw6(s.synthetic.sigma));
         z.R = s.synthetic.sigma.cwiseAbs2().asDiagonal();
@@ -245,7 +321,8 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig) const {
       } else {
         const ImageSensorConfig& ic = s.image;
         const geo::RelativePose predicted = ekf.predicted_measurement();
-        const geo::Mat6 prior = ekf.measurement_covariance_prior();
+        // Re-acquiring after K rejections: the search's perturbations widen.
+        const geo::Mat6 prior = ekf.measurement_covariance_prior() * monitor.prior_inflation();
         cv::Mat frame = rig->render_truth(truth_pose.boxplus(draw6(ic.jitter.sigma)));
         if (ic.blur_sigma_px > 0.0) {
           cv::GaussianBlur(frame, frame, cv::Size(), ic.blur_sigma_px, ic.blur_sigma_px);
@@ -259,32 +336,43 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig) const {
           f += noise;
           f.convertTo(frame, CV_8U);  // the sensor quantises and saturates
         }
+        if (fault == FrameFault::kBlank) blank_frame(frame, faults.blank_level);
+        if (fault == FrameFault::kOccluded) occlude(frame, faults, fault_rng);
+        if (dataset != nullptr) dataset->write_image(t_s, frame);  // the frame searched below
         const auto measure_start = std::chrono::steady_clock::now();
         update::UpdateResult r = rig->updater().update(predicted, prior, frame, t_s);
-        row.latency_ms =
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
-                                                      measure_start)
-                .count();
+        row.latency_ms = std::chrono::duration<double, std::milli>(
+                             std::chrono::steady_clock::now() - measure_start)
+                             .count();
         row.status = update::status_name(r.status);
         if (r.ok()) {
           z = r.measurement;
           if (ic.jitter.add_to_R) z.R.diagonal() += ic.jitter.sigma.cwiseAbs2();
           have = true;
+        } else {
+          monitor.record(health_of(r.status));
         }
       }
       if (have) {
-        const filter::UpdateResult u = ekf.update(z);
-        if (u.applied) {
+        // The NIS gate (filter/health.hpp) decides; a refused measurement changes nothing.
+        filter::UpdateResult u;
+        if (monitor.update(ekf, z, &u) == filter::UpdateHealth::kAccepted) {
           row.nis = u.nis;
         } else {
-          row.status = "rejected";
+          row.status = "gated";
         }
       }
       if (s.sensor == SensorKind::kSynthetic) {
-        row.latency_ms = std::chrono::duration<double, std::milli>(
-                             std::chrono::steady_clock::now() - start)
-                             .count();
+        row.latency_ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                .count();
       }
+    }
+    // Recording: truth at every epoch, so the replay logs (and steps its covariance at) the
+    // same epochs.
+    if (dataset != nullptr) {
+      dataset->write_truth(ekf.nominal().wing.t_s, T.nominal[e], imu.gyro_bias_rad_per_s(),
+                           imu.accel_bias_m_per_s2());
     }
     ekf.propagate_covariance();  // the logged covariance is that of the logged time
     const filter::RelativeNavSolution est = ekf.state();
@@ -302,7 +390,8 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig) const {
     row.sigma_p_W_m = est.cov_W.diagonal().head<3>().cwiseSqrt();
     row.sigma_att_W_deg = est.cov_W.diagonal().tail<3>().cwiseSqrt() * kRadToDeg;
     row.res_p_n_m = est.p_LW_n_m - tru.p_LW_n_m;
-    for (int k = 0; k < 3; ++k) row.res_rpy_deg(k) = wrap_deg(row.est_rpy_deg(k) - row.truth_rpy_deg(k));
+    for (int k = 0; k < 3; ++k)
+      row.res_rpy_deg(k) = wrap_deg(row.est_rpy_deg(k) - row.truth_rpy_deg(k));
     const Eigen::LDLT<geo::Mat6> ldlt(est.cov_W);
     row.nees = err.dot(ldlt.solve(err));
     out.samples.push_back(std::move(row));
@@ -310,10 +399,11 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig) const {
   return out;
 }
 
-std::vector<RunResult> MonteCarlo::run_all(
-    const std::vector<int>& run_indices, int threads,
-    const std::function<void(const RunResult&)>& on_done) const {
+std::vector<RunResult> MonteCarlo::run_all(const std::vector<int>& run_indices, int threads,
+                                           const std::function<void(const RunResult&)>& on_done,
+                                           const std::atomic<bool>* interrupt) const {
   std::vector<RunResult> results(run_indices.size());
+  std::vector<char> finished(run_indices.size(), 0);
   std::atomic<std::size_t> next{0};
   std::atomic<bool> stop{false};
   std::mutex mutex;
@@ -326,10 +416,17 @@ std::vector<RunResult> MonteCarlo::run_all(
         const std::size_t j = next.fetch_add(1);
         if (j >= run_indices.size()) return;
         if (!rig) rig = make_rig();
-        RunResult r = run_with(run_indices[j], rig.get());
+        if (interrupt != nullptr && interrupt->load()) return;
+        RunResult r;
+        try {
+          r = run_with(run_indices[j], rig.get(), interrupt);
+        } catch (const Interrupted&) {
+          return;
+        }
         const std::lock_guard<std::mutex> lock(mutex);
         if (on_done) on_done(r);
         results[j] = std::move(r);
+        finished[j] = 1;
       }
     } catch (...) {
       const std::lock_guard<std::mutex> lock(mutex);
@@ -346,6 +443,13 @@ std::vector<RunResult> MonteCarlo::run_all(
     for (std::thread& t : pool) t.join();
   }
   if (error) std::rethrow_exception(error);
+  if (interrupt != nullptr && interrupt->load()) {
+    std::vector<RunResult> done;
+    for (std::size_t j = 0; j < results.size(); ++j) {
+      if (finished[j]) done.push_back(std::move(results[j]));
+    }
+    return done;
+  }
   return results;
 }
 

@@ -1,9 +1,8 @@
 #include <prenav/sim/progress.hpp>
 
-#include <unistd.h>
-
 #include <cmath>
 #include <cstdio>
+#include <unistd.h>
 
 namespace prenav::sim {
 

@@ -90,14 +90,21 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     const io::ConfigNode ie = root.child("initial_error");
     s.initial_error.lead_position_ned_sigma_m =
         sigma3_or(ie, "lead_position_ned_sigma_m", geo::Vec3::Zero(), 1.0);
-    s.initial_error.lead_rpy_sigma_rad = sigma3_or(ie, "lead_rpy_sigma_deg", geo::Vec3::Zero(), kDeg);
+    s.initial_error.lead_rpy_sigma_rad =
+        sigma3_or(ie, "lead_rpy_sigma_deg", geo::Vec3::Zero(), kDeg);
     s.initial_error.enlarge_covariance = ie.get_bool_or("enlarge_covariance", true);
     ie.finish();
   }
 
+  if (root.has("faults")) {
+    s.faults = read_fault_config(root.child("faults"), s.duration_s);
+  } else {
+    (void)root.get_string_or("faults", "");  // a known key for finish()'s suggestions
+  }
+
   const io::ConfigNode sensor = root.child("sensor");
   const std::string type = sensor.get_choice("type", {"image", "synthetic", "none"});
-  s.sensor = type == "image" ? SensorKind::kImage
+  s.sensor = type == "image"       ? SensorKind::kImage
              : type == "synthetic" ? SensorKind::kSynthetic
                                    : SensorKind::kNone;
   if (sensor.has("rate_hz")) s.sensor_rate_hz = sensor.get_in_range("rate_hz", 1e-3, 100.0);
@@ -108,7 +115,8 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
 
   if (sensor.has("synthetic")) {
     const io::ConfigNode syn = sensor.child("synthetic");
-    s.synthetic.sigma.head<3>() = sigma3_or(syn, "sigma_position_m", s.synthetic.sigma.head<3>(), 1.0);
+    s.synthetic.sigma.head<3>() =
+        sigma3_or(syn, "sigma_position_m", s.synthetic.sigma.head<3>(), 1.0);
     s.synthetic.sigma.tail<3>() =
         sigma3_or(syn, "sigma_attitude_deg", s.synthetic.sigma.tail<3>() / kDeg, kDeg);
     if ((s.synthetic.sigma.array() <= 0.0).any()) {
@@ -123,7 +131,8 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     const io::ConfigNode img = sensor.child("image");
     ImageSensorConfig& c = s.image;
     c.model_path = model_path(img, "model", dir);
-    c.truth_model_path = img.has("truth_model") ? model_path(img, "truth_model", dir) : c.model_path;
+    c.truth_model_path =
+        img.has("truth_model") ? model_path(img, "truth_model", dir) : c.model_path;
     c.renderer = render::RendererConfig::from_config(img.child("renderer"));
     c.update = img.has("update") ? update::UpdateConfig::from_config(img.child("update"))
                                  : update::UpdateConfig{};

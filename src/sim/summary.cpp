@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -59,21 +60,49 @@ std::string fmt17(double x) {
   return buf;
 }
 
-const char* const kColumns[] = {
-    "t_s",           "truth_x_m",      "truth_y_m",      "truth_z_m",      "est_x_m",
-    "est_y_m",       "est_z_m",        "truth_roll_deg", "truth_pitch_deg", "truth_yaw_deg",
-    "est_roll_deg",  "est_pitch_deg",  "est_yaw_deg",    "err_x_m",        "err_y_m",
-    "err_z_m",       "sigma_x_m",      "sigma_y_m",      "sigma_z_m",      "err_att_x_deg",
-    "err_att_y_deg", "err_att_z_deg",  "sigma_att_x_deg", "sigma_att_y_deg", "sigma_att_z_deg",
-    "res_n_m",       "res_e_m",        "res_d_m",        "res_roll_deg",   "res_pitch_deg",
-    "res_yaw_deg",   "nees",           "nis",            "latency_ms",     "status"};
+const char* const kColumns[] = {"t_s",
+                                "truth_x_m",
+                                "truth_y_m",
+                                "truth_z_m",
+                                "est_x_m",
+                                "est_y_m",
+                                "est_z_m",
+                                "truth_roll_deg",
+                                "truth_pitch_deg",
+                                "truth_yaw_deg",
+                                "est_roll_deg",
+                                "est_pitch_deg",
+                                "est_yaw_deg",
+                                "err_x_m",
+                                "err_y_m",
+                                "err_z_m",
+                                "sigma_x_m",
+                                "sigma_y_m",
+                                "sigma_z_m",
+                                "err_att_x_deg",
+                                "err_att_y_deg",
+                                "err_att_z_deg",
+                                "sigma_att_x_deg",
+                                "sigma_att_y_deg",
+                                "sigma_att_z_deg",
+                                "res_n_m",
+                                "res_e_m",
+                                "res_d_m",
+                                "res_roll_deg",
+                                "res_pitch_deg",
+                                "res_yaw_deg",
+                                "nees",
+                                "nis",
+                                "latency_ms",
+                                "status",
+                                "fault"};
 constexpr int kNumberColumns = 34;
 
 std::vector<double*> row_fields(RunSample& s) {
   std::vector<double*> f{&s.t_s};
-  for (geo::Vec3* v : {&s.truth_p_W_m, &s.est_p_W_m, &s.truth_rpy_deg, &s.est_rpy_deg,
-                       &s.err_p_W_m, &s.sigma_p_W_m, &s.err_att_W_deg, &s.sigma_att_W_deg,
-                       &s.res_p_n_m, &s.res_rpy_deg}) {
+  for (geo::Vec3* v :
+       {&s.truth_p_W_m, &s.est_p_W_m, &s.truth_rpy_deg, &s.est_rpy_deg, &s.err_p_W_m,
+        &s.sigma_p_W_m, &s.err_att_W_deg, &s.sigma_att_W_deg, &s.res_p_n_m, &s.res_rpy_deg}) {
     for (int k = 0; k < 3; ++k) f.push_back(&(*v)(k));
   }
   f.push_back(&s.nees);
@@ -92,6 +121,112 @@ double quantile_sorted(const std::vector<double>& v, double q) {
   return v[i] + (pos - static_cast<double>(i)) * (v[j] - v[i]);
 }
 
+// Divergence: an error component beyond kDivergeSigmas filter sigmas for more than
+// kDivergeSeconds (issue 8.3).
+constexpr double kDivergeSigmas = 3.0;
+constexpr double kDivergeSeconds = 5.0;
+
+bool beyond(const RunSample& s, double n_sigma) {
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(s.err_p_W_m(a)) > n_sigma * s.sigma_p_W_m(a)) return true;
+    if (std::abs(s.err_att_W_deg(a)) > n_sigma * s.sigma_att_W_deg(a)) return true;
+  }
+  return false;
+}
+
+json integrity_block(const EnsembleInfo& info, const std::vector<RunResult>& runs) {
+  int accepted = 0, gated = 0, no_target = 0, search_failed = 0, dropout = 0;
+  std::map<std::string, std::array<int, 2>> by_fault;  // fault -> {frames, accepted}
+  int corrupted = 0, corrupted_accepted = 0;
+  json divergent = json::array();
+  for (const RunResult& r : runs) {
+    double streak_start = kNaN;
+    bool diverged = false;
+    for (const RunSample& s : r.samples) {
+      const std::string& st = s.status;
+      if (st == "ok") {
+        ++accepted;
+      } else if (st == "gated") {
+        ++gated;
+      } else if (st == "dropout") {
+        ++dropout;
+      } else if (st == "no_target" || st == "invalid_frame" || st == "all_tiles_empty") {
+        ++no_target;
+      } else if (st != "none") {
+        ++search_failed;
+      }
+      if (s.fault != "none") {
+        std::array<int, 2>& f = by_fault[s.fault];
+        ++f[0];
+        if (st == "ok") ++f[1];
+        if (s.fault == "blank" || s.fault == "occluded" || s.fault == "stale") {
+          ++corrupted;
+          if (st == "ok") ++corrupted_accepted;
+        }
+      }
+      if (beyond(s, kDivergeSigmas)) {
+        if (std::isnan(streak_start)) streak_start = s.t_s;
+        if (s.t_s - streak_start > kDivergeSeconds) diverged = true;
+      } else {
+        streak_start = kNaN;
+      }
+    }
+    if (diverged) divergent.push_back(r.run_index);
+  }
+  json faults = json::object();
+  for (const auto& [name, f] : by_fault) faults[name] = {{"frames", f[0]}, {"accepted", f[1]}};
+
+  // After the image dropout: the first epoch at which the errors are back inside 1 sigma, in
+  // the ensemble sense: the RMS error of every axis (position and attitude) over the N runs
+  // is inside the bound a consistent filter's RMS error keeps with 97.5 % probability, RMS
+  // sigma sqrt(chi2_0.975(N) / N) (an RMS of N errors exceeds the RMS sigma itself about half
+  // of the time, so "below 1 sigma" alone would rarely hold on six axes at once).
+  json recovery = nullptr;
+  if (!std::isnan(info.image_dropout_end_s) && !runs.empty()) {
+    const std::vector<RunSample>& ref = runs.front().samples;
+    const double N = static_cast<double>(runs.size());
+    const double bound = std::sqrt(chi2_quantile(0.975, N) / N);
+    for (std::size_t k = 0; k < ref.size(); ++k) {
+      const double t_rel = ref[k].t_s - ref.front().t_s;
+      if (t_rel < info.image_dropout_end_s - 1e-9) continue;
+      bool inside = true;
+      for (int a = 0; a < 3 && inside; ++a) {
+        double e2 = 0, s2 = 0, ea2 = 0, sa2 = 0;
+        for (const RunResult& r : runs) {
+          const RunSample& s = r.samples[k];
+          e2 += s.err_p_W_m(a) * s.err_p_W_m(a);
+          s2 += s.sigma_p_W_m(a) * s.sigma_p_W_m(a);
+          ea2 += s.err_att_W_deg(a) * s.err_att_W_deg(a);
+          sa2 += s.sigma_att_W_deg(a) * s.sigma_att_W_deg(a);
+        }
+        inside = std::sqrt(e2 / N) <= bound * std::sqrt(s2 / N) &&
+                 std::sqrt(ea2 / N) <= bound * std::sqrt(sa2 / N);
+      }
+      if (inside) {
+        recovery = t_rel - info.image_dropout_end_s;
+        break;
+      }
+    }
+  }
+  json j = {{"accepted", accepted},
+            {"gated", gated},
+            {"no_target", no_target},
+            {"search_failed", search_failed},
+            {"dropout", dropout},
+            {"faults", faults},
+            {"corrupted_frames", corrupted},
+            {"corrupted_accepted", corrupted_accepted},
+            {"corrupted_rejected_fraction",
+             corrupted ? static_cast<double>(corrupted - corrupted_accepted) / corrupted : kNaN},
+            {"divergence_rule", "an error component beyond 3 filter sigmas for more than 5 s"},
+            {"divergent_runs", divergent.size()},
+            {"divergent_run_indices", divergent}};
+  j["image_dropout_end_s"] =
+      std::isnan(info.image_dropout_end_s) ? json(nullptr) : json(info.image_dropout_end_s);
+  j["image_dropout_recovery_s"] = recovery;
+  return j;
+}
+
 }  // namespace
 
 EnsembleInfo EnsembleInfo::of(const Scenario& s) {
@@ -104,6 +239,8 @@ EnsembleInfo EnsembleInfo::of(const Scenario& s) {
   i.seed = s.seed;
   i.duration_s = s.duration_s;
   i.sensor_rate_hz = s.sensor == SensorKind::kNone ? 0.0 : s.sensor_rate_hz;
+  if (s.faults.image_dropout.duration_s > 0.0)
+    i.image_dropout_end_s = s.faults.image_dropout.end_s();
   return i;
 }
 
@@ -131,11 +268,11 @@ void write_run_csv(const std::string& path, const std::string& scenario, const R
     if (!f) throw std::runtime_error("cannot write " + tmp);
     f << "# prenav_sim scenario=" << scenario << " run=" << run.run_index
       << " run_seed=" << run.run_seed << "\n";
-    for (int c = 0; c <= kNumberColumns; ++c) f << (c ? "," : "") << kColumns[c];
+    for (int c = 0; c <= kNumberColumns + 1; ++c) f << (c ? "," : "") << kColumns[c];
     f << "\n";
     for (RunSample s : run.samples) {
       for (double* v : row_fields(s)) f << fmt17(*v) << ",";
-      f << s.status << "\n";
+      f << s.status << "," << s.fault << "\n";
     }
     if (!f) throw std::runtime_error("error writing " + tmp);
   }
@@ -168,7 +305,9 @@ RunResult read_run_csv(const std::string& path) {
     }
     if (!have_header) {
       std::string expected;
-      for (int c = 0; c <= kNumberColumns; ++c) expected += std::string(c ? "," : "") + kColumns[c];
+      for (int c = 0; c <= kNumberColumns + 1; ++c) {
+        expected += std::string(c ? "," : "") + kColumns[c];
+      }
       if (line != expected) fail("unexpected header (not a prenav_sim run file?)");
       have_header = true;
       continue;
@@ -176,15 +315,19 @@ RunResult read_run_csv(const std::string& path) {
     RunSample s;
     std::vector<double*> fields = row_fields(s);
     const char* p = line.c_str();
-    for (double* v : fields) {
+    for (std::size_t c = 0; c < fields.size(); ++c) {
       char* end = nullptr;
       errno = 0;
-      *v = std::strtod(p, &end);
-      if (end == p || *end != ',') fail("malformed number in column " + std::to_string(v - fields[0]));
+      *fields[c] = std::strtod(p, &end);
+      if (end == p || *end != ',') fail("malformed number in column " + std::to_string(c + 1));
       p = end + 1;
     }
-    s.status = p;
+    const char* comma = std::strchr(p, ',');
+    if (comma == nullptr) fail("missing fault column");
+    s.status.assign(p, comma);
+    s.fault = comma + 1;
     if (s.status.empty()) fail("missing status");
+    if (s.fault.empty()) fail("missing fault");
     r.samples.push_back(std::move(s));
   }
   if (!have_meta || !have_header) {
@@ -200,7 +343,8 @@ json summarize(const EnsembleInfo& info, std::vector<RunResult> runs, double wal
             [](const RunResult& a, const RunResult& b) { return a.run_index < b.run_index; });
   const std::size_t K = runs.front().samples.size();
   for (const RunResult& r : runs) {
-    if (r.samples.size() != K) throw std::runtime_error("runs with different epochs cannot be summarised together");
+    if (r.samples.size() != K)
+      throw std::runtime_error("runs with different epochs cannot be summarised together");
     for (std::size_t k = 0; k < K; ++k) {
       if (r.samples[k].t_s != runs.front().samples[k].t_s) {
         throw std::runtime_error("runs with different epoch times cannot be summarised together");
@@ -320,9 +464,10 @@ json summarize(const EnsembleInfo& info, std::vector<RunResult> runs, double wal
                            {"max_abs_mean", vec3(max_abs_mean)},
                            {"max_sigma", vec3(max_std)},
                            {"filter_sigma_rms", vec3(sigma_rms)}};
-  j["attitude_error_deg"] = {{"what", "roll/pitch/yaw of C_L_W (lead relative to wing body), estimate minus truth"},
-                             {"rms", vec3(att_rms)},
-                             {"max_abs_mean", vec3(max_abs_mean_att)}};
+  j["attitude_error_deg"] = {
+      {"what", "roll/pitch/yaw of C_L_W (lead relative to wing body), estimate minus truth"},
+      {"rms", vec3(att_rms)},
+      {"max_abs_mean", vec3(max_abs_mean_att)}};
   j["nees"] = {{"dof", 6},
                {"mean", nees_n ? nees_sum / nees_n : kNaN},
                {"lower", lower},
@@ -340,6 +485,7 @@ json summarize(const EnsembleInfo& info, std::vector<RunResult> runs, double wal
   j["recovery_time_s"] = recovery;
   j["update_latency_ms"] = {{"median", quantile_sorted(latency, 0.5)},
                             {"p95", quantile_sorted(latency, 0.95)}};
+  j["integrity"] = integrity_block(info, runs);
   j["wall_s"] = wall_s;
   return j;
 }
@@ -383,15 +529,20 @@ json merge_shards(const std::vector<std::string>& dirs, std::vector<RunResult>* 
     here.seed = get("seed").get<std::uint64_t>();
     here.duration_s = get("duration_s").get<double>();
     here.sensor_rate_hz = get("image_rate_hz").get<double>();
-    here.runs_total = s.contains("runs_total") ? s.at("runs_total").get<int>() : get("runs").get<int>();
+    here.runs_total =
+        s.contains("runs_total") ? s.at("runs_total").get<int>() : get("runs").get<int>();
+    if (s.contains("integrity") && s.at("integrity").contains("image_dropout_end_s") &&
+        s.at("integrity").at("image_dropout_end_s").is_number()) {
+      here.image_dropout_end_s = s.at("integrity").at("image_dropout_end_s").get<double>();
+    }
     if (first) {
       info = here;
       first = false;
     } else if (here.scenario != info.scenario || here.seed != info.seed ||
                here.runs_total != info.runs_total || here.sensor != info.sensor ||
                here.duration_s != info.duration_s) {
-      throw std::runtime_error(summary_path + ": not a shard of the same ensemble as " + dirs.front() +
-                               " (scenario, seed, runs and duration must agree)");
+      throw std::runtime_error(summary_path + ": not a shard of the same ensemble as " +
+                               dirs.front() + " (scenario, seed, runs and duration must agree)");
     }
     wall_s += get("wall_s").is_number() ? get("wall_s").get<double>() : 0.0;
     const fs::path run_dir = fs::path(dir) / "runs";

@@ -123,8 +123,8 @@ UpdateResult finish(UpdateResult r, const RelativePose& pose, const Mat6& R_pivo
   Mat6 R = T * R_pivot * T.transpose();
   R = 0.5 * (R + R.transpose()).eval();
   R.diagonal() += cfg.r_floor_sigma.cwiseAbs2();
-  R.block<3, 3>(0, 0) += cfg.model_scale_sigma * cfg.model_scale_sigma * pose.s_c *
-                         pose.s_c.transpose();
+  R.block<3, 3>(0, 0) +=
+      cfg.model_scale_sigma * cfg.model_scale_sigma * pose.s_c * pose.s_c.transpose();
   R.diagonal().tail<3>().array() += cfg.model_attitude_sigma * cfg.model_attitude_sigma;
   Eigen::LLT<Mat6> llt(R);
   if (!R.allFinite() || llt.info() != Eigen::Success) {

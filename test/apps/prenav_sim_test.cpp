@@ -2,18 +2,21 @@
 // the unsharded run (synthetic sensor, so it takes a second).
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <sys/wait.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <sys/wait.h>
+#include <unistd.h>
 
 namespace {
 
 namespace fs = std::filesystem;
 const fs::path kApp = fs::path(PRENAV_BINARY_DIR) / "apps" / "prenav_sim";
-const fs::path kWork = fs::path(PRENAV_BINARY_DIR) / "test_output" / "prenav_sim_app";
+// Per process: ctest runs the tests of this file in parallel processes.
+const fs::path kWork =
+    fs::path(PRENAV_BINARY_DIR) / "test_output" / ("prenav_sim_app_" + std::to_string(::getpid()));
 
 struct Result {
   int status = -1;
@@ -44,7 +47,8 @@ std::string synthetic_scenario(const std::string& from = "", const std::string& 
   replace_once(t, "duration_s: 60", "duration_s: 3");
   replace_once(t, "runs: 30", "runs: 3");
   replace_once(t, "type: image", "type: synthetic");
-  replace_once(t, "../../assets/kc135r.yaml", std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
+  replace_once(t, "../../assets/kc135r.yaml",
+               std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
   if (!from.empty()) replace_once(t, from, to);
   fs::create_directories(kWork);
   const fs::path p = kWork / (from.empty() ? "app_test.yaml" : "app_test_bad.yaml");
@@ -72,7 +76,9 @@ std::string without_latency(const fs::path& csv) {
     std::size_t p = 0;
     for (int c = 0; c < 33 && p != std::string::npos; ++c) p = line.find(',', p + 1);
     const std::size_t q = p == std::string::npos ? p : line.find(',', p + 1);
-    out += (p == std::string::npos || q == std::string::npos ? line : line.substr(0, p) + line.substr(q)) + "\n";
+    out += (p == std::string::npos || q == std::string::npos ? line
+                                                             : line.substr(0, p) + line.substr(q)) +
+           "\n";
   }
   return out;
 }
@@ -106,10 +112,12 @@ TEST(PrenavSimApp, MergedShardsEqualTheUnshardedRun) {
                  merged = kWork / "merged";
   for (const fs::path& d : {whole, s0, s1, merged}) fs::remove_all(d);
   ASSERT_EQ(run(path + " --seed 5 --threads 2 --no-plots --out " + whole.string()).status, 0);
-  ASSERT_EQ(run(path + " --seed 5 --shard 0/2 --threads 1 --no-plots --out " + s0.string()).status, 0);
-  ASSERT_EQ(run(path + " --seed 5 --shard 1/2 --threads 1 --no-plots --out " + s1.string()).status, 0);
-  const Result m = run("--merge " + s0.string() + " " + s1.string() + " --no-plots --out " +
-                       merged.string());
+  ASSERT_EQ(run(path + " --seed 5 --shard 0/2 --threads 1 --no-plots --out " + s0.string()).status,
+            0);
+  ASSERT_EQ(run(path + " --seed 5 --shard 1/2 --threads 1 --no-plots --out " + s1.string()).status,
+            0);
+  const Result m =
+      run("--merge " + s0.string() + " " + s1.string() + " --no-plots --out " + merged.string());
   ASSERT_EQ(m.status, 0) << m.output;
   EXPECT_EQ(summary_without_timings(merged).dump(), summary_without_timings(whole).dump());
   // Every run file of the unsharded output appears in the merged one, byte for byte but for
@@ -119,7 +127,8 @@ TEST(PrenavSimApp, MergedShardsEqualTheUnshardedRun) {
         << e.path();
   }
   // A shard alone is not the ensemble.
-  EXPECT_EQ(run("--merge " + s0.string() + " --no-plots --out " + (kWork / "half").string()).status, 2);
+  EXPECT_EQ(run("--merge " + s0.string() + " --no-plots --out " + (kWork / "half").string()).status,
+            2);
 }
 
 }  // namespace

@@ -3,8 +3,8 @@
 // says otherwise). Results go in README; nothing here asserts a time.
 #include <prenav/render/batch_renderer.hpp>
 
-#include <benchmark/benchmark.h>
 #include <Eigen/Geometry>
+#include <benchmark/benchmark.h>
 
 #include <filesystem>
 #include <fstream>
@@ -26,8 +26,12 @@ const prenav::render::Mesh& tanker() {
 
 RendererConfig camera(int width, int height) {
   RendererConfig c;
-  c.camera = {0.5 * width / 0.4663, 0.5 * width / 0.4663, 0.5 * (width - 1), 0.5 * (height - 1),
-              width, height};  // 50 deg horizontal field of view
+  c.camera = {0.5 * width / 0.4663,
+              0.5 * width / 0.4663,
+              0.5 * (width - 1),
+              0.5 * (height - 1),
+              width,
+              height};  // 50 deg horizontal field of view
   return c;
 }
 
@@ -50,11 +54,10 @@ std::vector<prenav::geo::RelativePose> poses(int n) {
   C0 << 0, 1, 0, 0, 0, 1, 1, 0, 0;
   std::vector<prenav::geo::RelativePose> out;
   for (int k = 0; k < n; ++k) {
-    const Eigen::Matrix3d R =
-        (Eigen::AngleAxisd(0.07 * u(rng), Eigen::Vector3d::UnitZ()) *
-         Eigen::AngleAxisd(0.35 + 0.07 * u(rng), Eigen::Vector3d::UnitY()) *
-         Eigen::AngleAxisd(0.07 * u(rng), Eigen::Vector3d::UnitX()))
-            .toRotationMatrix();
+    const Eigen::Matrix3d R = (Eigen::AngleAxisd(0.07 * u(rng), Eigen::Vector3d::UnitZ()) *
+                               Eigen::AngleAxisd(0.35 + 0.07 * u(rng), Eigen::Vector3d::UnitY()) *
+                               Eigen::AngleAxisd(0.07 * u(rng), Eigen::Vector3d::UnitX()))
+                                  .toRotationMatrix();
     out.push_back({prenav::geo::Vec3(2 * u(rng), -13.0 + 2 * u(rng), 75.0 + 2 * u(rng)), C0 * R});
   }
   return out;
@@ -95,7 +98,8 @@ void BM_BatchRenderFlightGear(benchmark::State& state) {
     state.SkipWithError("../shared/models/flightgear-kc135/KC135.ac absent");
     return;
   }
-  const std::string sidecar = (std::filesystem::temp_directory_path() / "prenav_bench_kc135.yaml").string();
+  const std::string sidecar =
+      (std::filesystem::temp_directory_path() / "prenav_bench_kc135.yaml").string();
   std::ofstream(sidecar) << "model: " << ac
                          << "\nmetres_per_unit: 1.0\naxes_L: \"-x -z -y\"\n"
                             "origin_rule: forward_most_vertex\n";

@@ -60,7 +60,8 @@ TEST(FilterAllocation, PropagateAndUpdateDoNotAllocate) {
   // Samples and measurements prepared outside the counted window.
   ins::ImuSimulator sim(config.imu, 3);
   std::vector<ins::ImuSample> imu;
-  for (int k = 1; k <= 1000; ++k) imu.push_back(sim.corrupt(dynamics::ideal_imu(wing, k * 0.01, 0.01)));
+  for (int k = 1; k <= 1000; ++k)
+    imu.push_back(sim.corrupt(dynamics::ideal_imu(wing, k * 0.01, 0.01)));
   RelativeNavFilter f(config, x0);
   geo::RelativePoseMeasurement z;
   z.R = (Vec6() << 0.01, 0.01, 0.25, 3e-5, 3e-5, 3e-5).finished().asDiagonal();

@@ -125,9 +125,9 @@ TEST(FilterEkf, ConfigRejectsUnknownKeysAndBadValues) {
   const std::vector<std::string> dirs{PRENAV_SOURCE_DIR "/config"};
   EXPECT_EQ(load_filter_config(io::ConfigNode::load_string(good, "t.yaml"), dirs).imu.name,
             "H764-G");
-  EXPECT_THROW(load_filter_config(io::ConfigNode::load_string(good + "filter_rat_hz: 5\n", "t"),
-                                  dirs),
-               io::ConfigError);
+  EXPECT_THROW(
+      load_filter_config(io::ConfigNode::load_string(good + "filter_rat_hz: 5\n", "t"), dirs),
+      io::ConfigError);
   std::string bad = good;
   bad.replace(bad.find("tau_vx_s: 60"), 12, "tau_vx_s: -1");
   EXPECT_THROW(load_filter_config(io::ConfigNode::load_string(bad, "t"), dirs), io::ConfigError);

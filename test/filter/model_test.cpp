@@ -114,10 +114,11 @@ TEST(FilterModel, ErrorDynamicsMatchFiniteDifferencesOfThePropagation) {
   x0.gyro_bias_b = Vec3(1e-6, 2e-6, -1e-6);
   FilterConfig c = test_config();
   c.lead.vx_ref_m_per_s = x0.lead.v_L_L.x() - 0.5;  // a v_x deviation to decay
-  c.imu.accel_bias_time_constant_s = 50.0;           // make the bias decay visible
+  c.imu.accel_bias_time_constant_s = 50.0;          // make the bias decay visible
   c.imu.gyro_bias_time_constant_s = 30.0;
   std::vector<ins::ImuSample> imu;
-  for (int k = 1; k <= 10; ++k) imu.push_back(dynamics::ideal_imu(*s.wing, t0 + k * dt_imu, dt_imu));
+  for (int k = 1; k <= 10; ++k)
+    imu.push_back(dynamics::ideal_imu(*s.wing, t0 + k * dt_imu, dt_imu));
 
   auto propagate = [&](const NominalState& start) {
     // A filter with no covariance step in the window (rate far below 1/dt).
@@ -156,8 +157,7 @@ TEST(FilterModel, ErrorDynamicsMatchFiniteDifferencesOfThePropagation) {
     const double err = (col - Phi.col(j)).norm();
     const double rel = err / std::max(dyn.norm(), 1e-9);
     worst = std::max(worst, rel);
-    EXPECT_LT(rel, 1e-3) << "column " << j << " |Phi_j - e_j| = " << dyn.norm()
-                         << " err = " << err;
+    EXPECT_LT(rel, 1e-3) << "column " << j << " |Phi_j - e_j| = " << dyn.norm() << " err = " << err;
   }
   RecordProperty("worst_relative_error", std::to_string(worst));
 }

@@ -87,8 +87,8 @@ Mat6 sensor_R() {
 }
 
 McResult run_monte_carlo(const std::string& preset, bool updates, std::uint64_t seed0) {
-  ins::ImuErrorModel imu = ins::load_imu_preset(std::string(PRENAV_SOURCE_DIR) + "/config/imu/" +
-                                                preset + ".yaml");
+  ins::ImuErrorModel imu =
+      ins::load_imu_preset(std::string(PRENAV_SOURCE_DIR) + "/config/imu/" + preset + ".yaml");
   imu.gyro_scale_factor_sigma = 0.0;
   imu.accel_scale_factor_sigma = 0.0;
   const double dt = imu.sample_interval_s;
@@ -130,7 +130,8 @@ McResult run_monte_carlo(const std::string& preset, bool updates, std::uint64_t 
   // The truth is the same in every run; only the IMU errors, initial errors and sensor
   // noise are drawn.
   std::vector<ins::ImuSample> ideal;
-  for (int k = 1; k <= kEpochs * per_epoch; ++k) ideal.push_back(dynamics::ideal_imu(wing, k * dt, dt));
+  for (int k = 1; k <= kEpochs * per_epoch; ++k)
+    ideal.push_back(dynamics::ideal_imu(wing, k * dt, dt));
   std::vector<NominalState> truth(kEpochs + 1);
   std::vector<geo::RelativePose> truth_pose(kEpochs + 1);
   std::vector<RelativeNavSolution> truth_rel(kEpochs + 1);
@@ -191,16 +192,17 @@ McResult run_monte_carlo(const std::string& preset, bool updates, std::uint64_t 
 
 void expect_consistent(const Series& s, const std::string& name) {
   const double min_fraction = 0.95 - 3.0 * std::sqrt(0.95 * 0.05 / kEpochs);
-  std::cout << "  " << name << ": time-average " << s.time_average() << " bounds [" << s.lo
-            << ", " << s.hi << "], fraction of epochs inside " << s.fraction_inside() << "\n";
+  std::cout << "  " << name << ": time-average " << s.time_average() << " bounds [" << s.lo << ", "
+            << s.hi << "], fraction of epochs inside " << s.fraction_inside() << "\n";
   EXPECT_GE(s.fraction_inside(), min_fraction) << name;
   EXPECT_GE(s.time_average(), s.lo) << name;
   EXPECT_LE(s.time_average(), s.hi) << name;
 }
 
 void report(const std::string& title, const McResult& r) {
-  std::cout << title << ": RMS relative position error (wing body x, y, z) = "
-            << r.rms_pos_W.transpose() << " m\n";
+  std::cout << title
+            << ": RMS relative position error (wing body x, y, z) = " << r.rms_pos_W.transpose()
+            << " m\n";
 }
 
 TEST(FilterMonteCarlo, PoseSensorHg1700IsConsistent) {

@@ -1,6 +1,5 @@
 // Error-state maps, camera mount and the analytical measurement Jacobian of the EKF.
 #include <prenav/filter/state.hpp>
-
 #include <prenav/geo/earth.hpp>
 
 #include <gtest/gtest.h>
@@ -89,8 +88,8 @@ TEST(FilterState, MeasurementIsThePoseOfTheLeadInTheCamera) {
   // (2.42)-(2.43) against a direct construction: the lead's origin and axes seen from the
   // camera centre.
   const NominalState x = example_state();
-  const CameraMount cam = CameraMount::from_boresight_rpy(Vec3(5.0, 0.2, 0.3),
-                                                          Vec3(1.0, 28.0, -2.0) * kDeg);
+  const CameraMount cam =
+      CameraMount::from_boresight_rpy(Vec3(5.0, 0.2, 0.3), Vec3(1.0, 28.0, -2.0) * kDeg);
   const geo::RelativePose z = relative_pose(x.wing, x.lead, cam);
   const Vec3 p_cam_e = x.wing.p_eb_e + x.wing.C_b_e * cam.p_c_W_m;
   const Mat3 C_c_e = x.wing.C_b_e * cam.C_W_c.transpose();
@@ -111,15 +110,15 @@ TEST(FilterState, BoresightProjectsToThePrincipalPoint) {
   EXPECT_NEAR(s_c.z(), 80.0, 1e-12);
   EXPECT_LT((cam.C_W_c * Vec3(0.0, 1.0, 0.0) - Vec3(1.0, 0.0, 0.0)).norm(), 1e-15);
   const Vec3 cam_y_W = cam.C_W_c.transpose() * Vec3(0.0, 1.0, 0.0);
-  EXPECT_GT(cam_y_W.z(), 0.0);  // down
-  EXPECT_GT(cam_y_W.x(), 0.0);  // and forward (the axis is tilted up)
+  EXPECT_GT(cam_y_W.z(), 0.0);                       // down
+  EXPECT_GT(cam_y_W.x(), 0.0);                       // and forward (the axis is tilted up)
   EXPECT_NEAR(cam.C_W_c.determinant(), 1.0, 1e-15);  // right-handed
 }
 
 TEST(FilterState, MeasurementJacobianMatchesNumericalDifferentiation) {
   const NominalState x = example_state();
-  const CameraMount cam = CameraMount::from_boresight_rpy(Vec3(5.0, 0.2, 0.3),
-                                                          Vec3(1.0, 28.0, -2.0) * kDeg);
+  const CameraMount cam =
+      CameraMount::from_boresight_rpy(Vec3(5.0, 0.2, 0.3), Vec3(1.0, 28.0, -2.0) * kDeg);
   const geo::RelativePose z0 = relative_pose(x.wing, x.lead, cam);
   const Mat6x24 numeric = numerical_jacobian([&](const Vec24& dx) {
     const NominalState y = boxplus(x, dx);
@@ -131,9 +130,8 @@ TEST(FilterState, MeasurementJacobianMatchesNumericalDifferentiation) {
 TEST(FilterState, RelativeSolutionJacobiansMatchNumericalDifferentiation) {
   const NominalState x = example_state();
   const RelativeNavSolution s0 = relative_solution(x);
-  const Mat6x24 num_W = numerical_jacobian([&](const Vec24& dx) {
-    return relative_error_W(relative_solution(boxplus(x, dx)), s0);
-  });
+  const Mat6x24 num_W = numerical_jacobian(
+      [&](const Vec24& dx) { return relative_error_W(relative_solution(boxplus(x, dx)), s0); });
   expect_jacobians_match(relative_jacobian_W(x), num_W);
   const Mat6x24 num_n = numerical_jacobian([&](const Vec24& dx) {
     const RelativeNavSolution s = relative_solution(boxplus(x, dx));

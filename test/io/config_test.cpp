@@ -88,3 +88,24 @@ TEST(Config, EditDistance) {
 
 }  // namespace
 }  // namespace prenav::io
+
+namespace prenav::io {
+namespace {
+
+TEST(Config, NonScalarKeyIsRefusedWithItsLine) {
+  // Found by fuzzing: a sequence as a key made the key lookups throw a yaml-cpp exception.
+  const ConfigError e =
+      expect_error([] { ConfigNode::load_string("a: 1\n? [x, y]\n: 2\n", "k.yaml"); });
+  EXPECT_EQ(e.line(), 2);
+  EXPECT_NE(std::string(e.what()).find("plain word"), std::string::npos) << e.what();
+}
+
+TEST(Config, DuplicateKeyIsRefused) {
+  const ConfigError e =
+      expect_error([] { ConfigNode::load_string("imu:\n  tau_s: 1\n  tau_s: 2\n", "d.yaml"); });
+  EXPECT_EQ(e.line(), 3);
+  EXPECT_EQ(e.key(), "imu.tau_s");
+}
+
+}  // namespace
+}  // namespace prenav::io

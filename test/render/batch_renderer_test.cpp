@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "render/test_support.hpp"
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -14,8 +15,6 @@
 #include <fstream>
 #include <memory>
 #include <string>
-
-#include "render/test_support.hpp"
 
 namespace prenav::render {
 namespace {
@@ -50,8 +49,9 @@ cv::Mat reference_mask(const Mesh& mesh, const geo::RelativePose& pose, const Ca
           pose.C_L_c * mesh.positions_L[mesh.indices[t + i]].cast<double>() + pose.s_c;
       const Eigen::Vector2d uv = cam.project(p_c);
       // pixel (u, v) of the camera covers [u - 0.5, u + 0.5): sub-pixel centre at super*(u+0.5)-0.5
-      pts[i] = cv::Point(static_cast<int>(std::lround((super * (uv.x() + 0.5) - 0.5) * (1 << kShift))),
-                         static_cast<int>(std::lround((super * (uv.y() + 0.5) - 0.5) * (1 << kShift))));
+      pts[i] =
+          cv::Point(static_cast<int>(std::lround((super * (uv.x() + 0.5) - 0.5) * (1 << kShift))),
+                    static_cast<int>(std::lround((super * (uv.y() + 0.5) - 0.5) * (1 << kShift))));
     }
     (void)scale;
     cv::fillConvexPoly(mask, pts.data(), 3, cv::Scalar(255), cv::LINE_8, kShift);
@@ -101,8 +101,9 @@ Mesh box_mesh(const Eigen::Vector3f& half) {
 // A convex solid: the silhouette is the convex hull of the projected vertices, so its bounding
 // box and centroid follow from the vertices alone. A lit pixel is one whose centre is inside,
 // so the lit pixels' outer edges lie within 1 px of the vertices' extremes (up to half a pixel
-// of sampling plus the drop of an obtuse hull corner over half a pixel); the centroid of the lit pixels differs from the hull's by the edge
-// quantisation, averaging to far below 1 px over ~10^4 pixels.
+// of sampling plus the drop of an obtuse hull corner over half a pixel); the centroid of the lit
+// pixels differs from the hull's by the edge quantisation, averaging to far below 1 px over ~10^4
+// pixels.
 TEST(BatchRenderer, ConvexSilhouetteMatchesProjectedVertices) {
   const Mesh box = box_mesh(Eigen::Vector3f(9.0f, 6.0f, 4.0f));
   RendererConfig c = small_config();
@@ -219,9 +220,13 @@ void expect_batch_equals_singles(BatchRenderer& r, int n) {
             100);
 }
 
-TEST(BatchRenderer, TileEqualsSingleRenderBitForBit) { expect_batch_equals_singles(renderer(), 13); }
+TEST(BatchRenderer, TileEqualsSingleRenderBitForBit) {
+  expect_batch_equals_singles(renderer(), 13);
+}
 
-TEST(BatchRenderer, FullAtlasOf64EqualsSingleRenders) { expect_batch_equals_singles(renderer(), 64); }
+TEST(BatchRenderer, FullAtlasOf64EqualsSingleRenders) {
+  expect_batch_equals_singles(renderer(), 64);
+}
 
 TEST(BatchRenderer, SeveralDrawsPerCallEqualSingleRenders) {
   RendererConfig c = small_config(160, 128);
@@ -266,7 +271,8 @@ TEST(BatchRenderer, TilesAreViewsIntoTheAtlas) {
   EXPECT_EQ(atlas.image().rows, 3 * atlas.tile_height());
   EXPECT_EQ(atlas.image().cols, atlas.tile_width());
   for (int k = 0; k < 3; ++k) {
-    EXPECT_EQ(atlas.tile(k).data, atlas.image().data + k * atlas.tile_height() * atlas.image().step);
+    EXPECT_EQ(atlas.tile(k).data,
+              atlas.image().data + k * atlas.tile_height() * atlas.image().step);
     EXPECT_TRUE(atlas.tile(k).isContinuous());
   }
 }
@@ -293,8 +299,8 @@ TEST(BatchRenderer, PartlyOutOfViewIsClippedNotWrong) {
   wide_cfg.max_tiles = 2;
   BatchRenderer wide(wide_cfg, tanker());
   const cv::Mat ref = wide.render({pose}).tile(0).colRange(0, narrow_cfg.camera.width).clone();
-  const cv::Mat right_part = wide.render({pose}).tile(0).colRange(narrow_cfg.camera.width,
-                                                                  wide_cfg.camera.width);
+  const cv::Mat right_part =
+      wide.render({pose}).tile(0).colRange(narrow_cfg.camera.width, wide_cfg.camera.width);
   ASSERT_GT(cv::countNonZero(right_part), 200);  // really partly outside
   const cv::Mat got = renderer().render({pose}).tile(0);
   const int lit = cv::countNonZero(got);
@@ -326,8 +332,8 @@ TEST(BatchRenderer, StraddlingTheCameraIsClipped) {
 // A 100k+ triangle mesh (a finely tessellated sphere) loads and renders: its silhouette is the
 // circle of radius f tan(asin(r/d)), area within 1 % (edge quantisation ~ sqrt(perimeter) px).
 TEST(BatchRenderer, HundredThousandTriangleMesh) {
-  const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() / ("prenav_render_sphere_" + std::to_string(::getpid()));
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("prenav_render_sphere_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const int n_lat = 200, n_lon = 260;  // 2 * 199 * 260 = 103 480 triangles (poles as fans)
   {
@@ -417,7 +423,8 @@ TEST(BatchRenderer, RendersTheFlightGearModel) {
   pose.s_c.z() += 8.0;  // a little larger model: keep it in view
   const Silhouette got = silhouette(r.render({pose}).tile(0));
   constexpr int kSuper = 4;
-  const Silhouette ref = silhouette(reference_mask(fg, pose, c.tile_camera(), kSuper), 1.0 / kSuper);
+  const Silhouette ref =
+      silhouette(reference_mask(fg, pose, c.tile_camera(), kSuper), 1.0 / kSuper);
   ASSERT_GT(got.area, 2000.0);
   EXPECT_NEAR(got.centroid.x, ref.centroid.x, 1.0);
   EXPECT_NEAR(got.centroid.y, ref.centroid.y, 1.0);
@@ -470,9 +477,10 @@ TEST(EglUnavailableChild, ReportsTheFailingCall) {
 
 TEST(EglUnavailable, FailsWithAClearError) {
   const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
-  const std::string cmd = "PRENAV_RENDER_EGL_CHILD=1 __EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent.json "
-                          "__EGL_VENDOR_LIBRARY_DIRS=/nonexistent '" +
-                          self + "' --gtest_filter=EglUnavailableChild.* 2>&1";
+  const std::string cmd =
+      "PRENAV_RENDER_EGL_CHILD=1 __EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent.json "
+      "__EGL_VENDOR_LIBRARY_DIRS=/nonexistent '" +
+      self + "' --gtest_filter=EglUnavailableChild.* 2>&1";
   std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
   ASSERT_TRUE(pipe);
   std::string out;
@@ -480,11 +488,10 @@ TEST(EglUnavailable, FailsWithAClearError) {
   while (std::fgets(buf.data(), buf.size(), pipe.get()) != nullptr) out += buf.data();
   SCOPED_TRACE(out);
   ASSERT_NE(out.find("CHILD-EGL-ERROR"), std::string::npos);  // an EglError, no crash
-  EXPECT_NE(out.find("call=[egl"), std::string::npos);         // names the EGL call
-  EXPECT_NE(out.find("EGL error 0x"), std::string::npos);      // and its code
-  EXPECT_EQ(out.find("code=0x3000"), std::string::npos);       // a real error, not EGL_SUCCESS
+  EXPECT_NE(out.find("call=[egl"), std::string::npos);        // names the EGL call
+  EXPECT_NE(out.find("EGL error 0x"), std::string::npos);     // and its code
+  EXPECT_EQ(out.find("code=0x3000"), std::string::npos);      // a real error, not EGL_SUCCESS
 }
 
 }  // namespace
 }  // namespace prenav::render
-

@@ -5,11 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include "render/test_support.hpp"
 #include <filesystem>
 #include <fstream>
 #include <string>
-
-#include "render/test_support.hpp"
 
 namespace prenav::render {
 namespace {
@@ -121,7 +120,7 @@ TEST_F(SidecarFormats, Gltf) {
     "nodes":[{"mesh":0}],"materials":[{"name":"hot_paint"}],
     "meshes":[{"name":"tetra","primitives":[{"attributes":{"POSITION":0},"indices":1,"material":0}]}],
     "buffers":[{"byteLength":72,"uri":"data:application/octet-stream;base64,)" +
-                        b64 + R"("}],
+                      b64 + R"("}],
     "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},
                    {"buffer":0,"byteOffset":48,"byteLength":24}],
     "accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3",
@@ -158,7 +157,7 @@ TEST_F(SidecarFormats, BadSidecarsAreConfigErrors) {
   EXPECT_THROW(load_model((dir_ / "d.yaml").string()), io::ConfigError);  // negative scale
   write("e.yaml",
         "model: t.obj\nmetres_per_unit: 1\naxes_L: \"x y z\"\norigin_file: [0,0,0]\nextra: 1\n");
-  EXPECT_THROW(load_model((dir_ / "e.yaml").string()), io::ConfigError);  // unknown key
+  EXPECT_THROW(load_model((dir_ / "e.yaml").string()), io::ConfigError);    // unknown key
   EXPECT_THROW(load_model((dir_ / "t.obj").string()), std::runtime_error);  // no sidecar
 }
 

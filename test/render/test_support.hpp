@@ -11,7 +11,9 @@
 
 namespace prenav::render::test {
 
-inline std::string asset_sidecar() { return std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml"; }
+inline std::string asset_sidecar() {
+  return std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml";
+}
 
 inline RendererConfig small_config(int width = 320, int height = 256) {
   RendererConfig c;
@@ -42,7 +44,8 @@ inline geo::Mat3 behind_view(const Eigen::Vector3d& rpy_rad = Eigen::Vector3d::Z
 /// pitched 20 deg to the line of sight, so the belly and the wings' undersides show), its nose
 /// 85 m and its tail 45 m down the optical axis.
 inline geo::RelativePose nominal_pose() {
-  return geo::RelativePose{geo::Vec3(0.5, -15.0, 85.0), behind_view(Eigen::Vector3d(0.0, 0.35, 0.0))};
+  return geo::RelativePose{geo::Vec3(0.5, -15.0, 85.0),
+                           behind_view(Eigen::Vector3d(0.0, 0.35, 0.0))};
 }
 
 /// n poses scattered about the nominal (fixed seed): +-2 m across, +-3 m along the axis, +-4 deg.

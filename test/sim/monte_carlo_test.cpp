@@ -19,8 +19,8 @@ namespace fs = std::filesystem;
 std::vector<std::string> dirs() { return {std::string(PRENAV_SOURCE_DIR) + "/config"}; }
 
 Scenario short_scenario(SensorKind sensor) {
-  Scenario s = read_scenario(std::string(PRENAV_SOURCE_DIR) + "/config/scenarios/precontact_nav.yaml",
-                             dirs());
+  Scenario s = read_scenario(
+      std::string(PRENAV_SOURCE_DIR) + "/config/scenarios/precontact_nav.yaml", dirs());
   s.duration_s = 10.0;
   s.runs = 3;
   s.seed = 7;
@@ -45,7 +45,8 @@ fs::path fresh_dir(const std::string& name) {
 // Writes the runs and a shard summary the way prenav_sim does.
 void write_output(const fs::path& dir, const Scenario& s, const std::vector<RunResult>& runs,
                   const std::string& shard) {
-  for (const RunResult& r : runs) write_run_csv((dir / "runs" / run_file_name(r.run_index)).string(), s.name, r);
+  for (const RunResult& r : runs)
+    write_run_csv((dir / "runs" / run_file_name(r.run_index)).string(), s.name, r);
   EnsembleInfo info = EnsembleInfo::of(s);
   info.shard = shard;
   write_json((dir / "summary.json").string(), summarize(info, runs, 1.0));

@@ -17,8 +17,8 @@ constexpr double kDeg = kPi / 180.0;
 /// is mounted +28 deg, section 2.10).
 inline geo::RelativePose camera_pose(const geo::Vec3& p_cam_L, double pitch_up_rad = 28 * kDeg) {
   const double c = std::cos(pitch_up_rad), s = std::sin(pitch_up_rad);
-  const geo::Vec3 z_c(c, 0.0, -s);  // boresight: forward and up (lead z is down)
-  const geo::Vec3 x_c(0.0, 1.0, 0.0);  // image right = lead right
+  const geo::Vec3 z_c(c, 0.0, -s);       // boresight: forward and up (lead z is down)
+  const geo::Vec3 x_c(0.0, 1.0, 0.0);    // image right = lead right
   const geo::Vec3 y_c = z_c.cross(x_c);  // image down
   geo::Mat3 C_c_L;
   C_c_L.col(0) = x_c;

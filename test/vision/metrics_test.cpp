@@ -40,8 +40,7 @@ TEST(Metrics, BrightnessAndOffsetDoNotChangeTheScore) {
   MetricConfig m;
   cv::Mat a = to_gray_float(rectangle_image());
   cv::Mat b = 100.0f + 0.5f * a;
-  EXPECT_NEAR(sum_squared_difference(make_feature(a, m).data, make_feature(b, m).data), 0.0,
-              1e-4);
+  EXPECT_NEAR(sum_squared_difference(make_feature(a, m).data, make_feature(b, m).data), 0.0, 1e-4);
 }
 
 TEST(Metrics, SsdGrowsWithMisalignment) {

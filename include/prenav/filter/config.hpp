@@ -24,16 +24,16 @@ namespace prenav::filter {
 /// estimated v_x when not given (vx_ref_m_per_s <= 0). The Jacobian -1/tau of (3.15) is the
 /// same either way.
 struct LeadModelConfig {
-  double vx_ref_m_per_s = 0.0;        // <= 0: use the initial estimate
-  double tau_vx_s = 60.0;             // correlation time of the v_x deviation
-  double sigma_vx_m_per_s = 0.5;      // steady-state sigma of the v_x deviation
-  double psd_vy_m2_per_s3 = 2.5e-3;   // white-noise PSD driving v_y (3.10)
-  double psd_vz_m2_per_s3 = 2.5e-3;   // white-noise PSD driving v_z (3.11)
-  double tau_roll_s = 10.0;           // (3.12)
+  double vx_ref_m_per_s = 0.0;       // <= 0: use the initial estimate
+  double tau_vx_s = 60.0;            // correlation time of the v_x deviation
+  double sigma_vx_m_per_s = 0.5;     // steady-state sigma of the v_x deviation
+  double psd_vy_m2_per_s3 = 2.5e-3;  // white-noise PSD driving v_y (3.10)
+  double psd_vz_m2_per_s3 = 2.5e-3;  // white-noise PSD driving v_z (3.11)
+  double tau_roll_s = 10.0;          // (3.12)
   double sigma_roll_rad = 0.5 * 3.14159265358979323846 / 180.0;
-  double tau_pitch_s = 10.0;          // (3.13)
+  double tau_pitch_s = 10.0;  // (3.13)
   double sigma_pitch_rad = 0.3 * 3.14159265358979323846 / 180.0;
-  double g_m_per_s2 = 9.80665;        // g of the turn kinematics (3.14)
+  double g_m_per_s2 = 9.80665;  // g of the turn kinematics (3.14)
 
   // Driving PSDs of the Gauss-Markov processes, 2 sigma^2 / tau.
   double psd_vx() const { return 2.0 * sigma_vx_m_per_s * sigma_vx_m_per_s / tau_vx_s; }
@@ -71,9 +71,9 @@ struct IntegrityConfig {
 };
 
 struct FilterConfig {
-  double filter_rate_hz = 10.0;   // covariance propagation rate (the INS runs at the IMU rate)
+  double filter_rate_hz = 10.0;  // covariance propagation rate (the INS runs at the IMU rate)
   LeadModelConfig lead;
-  ins::ImuErrorModel imu;         // wing IMU (3.1)-(3.4); scale factors are not estimated
+  ins::ImuErrorModel imu;  // wing IMU (3.1)-(3.4); scale factors are not estimated
   InitialUncertainty initial;
   IntegrityConfig integrity;
   CameraMount camera = CameraMount::from_boresight_rpy(

@@ -23,8 +23,8 @@ double normalized_error_squared(const Eigen::Matrix<double, N, 1>& e,
                                 const Eigen::Matrix<double, N, N>& P) {
   const Eigen::Matrix<double, N, 1> d = P.diagonal().cwiseSqrt();
   const Eigen::Matrix<double, N, 1> es = e.cwiseQuotient(d);
-  const Eigen::Matrix<double, N, N> Ps = d.cwiseInverse().asDiagonal() * P *
-                                         d.cwiseInverse().asDiagonal();
+  const Eigen::Matrix<double, N, N> Ps =
+      d.cwiseInverse().asDiagonal() * P * d.cwiseInverse().asDiagonal();
   return es.dot(Ps.ldlt().solve(es));
 }
 

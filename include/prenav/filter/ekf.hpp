@@ -22,7 +22,7 @@ namespace prenav::filter {
 
 /// What one update did.
 struct UpdateResult {
-  bool applied = false;         // false if S was not positive definite (nothing changed)
+  bool applied = false;            // false if S was not positive definite (nothing changed)
   Vec6 innovation = Vec6::Zero();  // z [-] h(x_prior), in the RelativePose perturbation coords
   Mat6 S = Mat6::Zero();           // H P H^T + R
   double nis = 0.0;                // innovation^T S^-1 innovation, ~ chi2(6) if consistent
@@ -90,8 +90,8 @@ class RelativeNavFilter {
   ins::Strapdown ins_;
   Mat24 P_;
   double pending_dt_s_ = 0.0;
-  Vec3 dv_n_sum_ = Vec3::Zero();  // integral of the specific force in n over the pending time
-  Mat3 C_e_n_ = Mat3::Identity(); // NED at the wing, refreshed at each covariance step
+  Vec3 dv_n_sum_ = Vec3::Zero();   // integral of the specific force in n over the pending time
+  Mat3 C_e_n_ = Mat3::Identity();  // NED at the wing, refreshed at each covariance step
   int covariance_repairs_ = 0;
   bool covariance_finite_ = true;
   void enforce_covariance();

@@ -15,8 +15,8 @@ void propagate_lead(LeadState& lead, const LeadModelConfig& model, double vx_ref
 
 /// The linearised error dynamics dx' = F dx + G w about the nominal `x`, with f_ib_n the
 /// wing's specific force resolved in n (mean over the interval being discretised).
-void error_dynamics(const NominalState& x, const Vec3& f_ib_n, const FilterConfig& config,
-                    Mat24& F, Mat24x18& G);
+void error_dynamics(const NominalState& x, const Vec3& f_ib_n, const FilterConfig& config, Mat24& F,
+                    Mat24x18& G);
 
 /// Van Loan (2.5)-(2.7): with A = [-F, G Q G^T; 0, F^T] dt and B = expm(A),
 /// Phi = B22^T (= expm(F dt)) and Q_k = B22^T B12. q_psd is the diagonal of Q. No heap

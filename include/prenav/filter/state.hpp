@@ -62,24 +62,24 @@ inline constexpr int kAttL = 21;
 
 /// Offsets of the 3-blocks of the white noise vector w (3.19).
 namespace wx {
-inline constexpr int kAccNoise = 0;      // w_a: accelerometer white noise (body)
-inline constexpr int kGyroNoise = 3;     // w_b: gyro white noise (body)
-inline constexpr int kAccBiasDrive = 6;  // drives the accelerometer bias Gauss-Markov (3.3)
-inline constexpr int kGyroBiasDrive = 9; // drives the gyro bias Gauss-Markov (3.4)
-inline constexpr int kLeadVel = 12;      // w_vel^L of (3.9)-(3.11)
-inline constexpr int kLeadAtt = 15;      // w_att^L = [w_phi, w_theta, 0] of (3.12)-(3.13)
+inline constexpr int kAccNoise = 0;       // w_a: accelerometer white noise (body)
+inline constexpr int kGyroNoise = 3;      // w_b: gyro white noise (body)
+inline constexpr int kAccBiasDrive = 6;   // drives the accelerometer bias Gauss-Markov (3.3)
+inline constexpr int kGyroBiasDrive = 9;  // drives the gyro bias Gauss-Markov (3.4)
+inline constexpr int kLeadVel = 12;       // w_vel^L of (3.9)-(3.11)
+inline constexpr int kLeadAtt = 15;       // w_att^L = [w_phi, w_theta, 0] of (3.12)-(3.13)
 }  // namespace wx
 
 /// The lead's nominal state of the kinematic model (3.9)-(3.14).
 struct LeadState {
   double t_s = 0.0;
-  Vec3 p_L_e = Vec3::Zero();      // position of the lead's reference point, ECEF (m)
-  Vec3 v_L_L = Vec3::Zero();      // velocity w.r.t. the Earth, resolved in L (m/s)
-  Vec3 rpy_rad = Vec3::Zero();    // roll, pitch, yaw of C_L_nL (3-2-1)
+  Vec3 p_L_e = Vec3::Zero();    // position of the lead's reference point, ECEF (m)
+  Vec3 v_L_L = Vec3::Zero();    // velocity w.r.t. the Earth, resolved in L (m/s)
+  Vec3 rpy_rad = Vec3::Zero();  // roll, pitch, yaw of C_L_nL (3-2-1)
 
-  Mat3 C_L_nL() const;            // body -> NED at the lead
-  Mat3 C_L_e() const;             // body -> ECEF
-  Vec3 v_L_e() const;             // velocity resolved in ECEF
+  Mat3 C_L_nL() const;  // body -> NED at the lead
+  Mat3 C_L_e() const;   // body -> ECEF
+  Vec3 v_L_e() const;   // velocity resolved in ECEF
 };
 
 /// The lead state of a rigid body whose truth is (C_b_e, v_eb_e, p_eb_e).
@@ -100,8 +100,8 @@ Vec24 boxminus(const NominalState& truth, const NominalState& estimate);
 
 /// The camera on the wing: lever arm p_c^W of (2.42) and mount rotation C_W^c (2.42)-(2.43).
 struct CameraMount {
-  Vec3 p_c_W_m = Vec3::Zero();      // camera centre in the wing body frame (m)
-  Mat3 C_W_c = Mat3::Identity();    // wing body -> camera
+  Vec3 p_c_W_m = Vec3::Zero();    // camera centre in the wing body frame (m)
+  Mat3 C_W_c = Mat3::Identity();  // wing body -> camera
 
   /// A mount from the lever arm and the roll/pitch/yaw (3-2-1, relative to the wing body)
   /// of the camera's "boresight frame" a (x along the optical axis, y right, z down): pitch

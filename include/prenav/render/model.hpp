@@ -35,8 +35,8 @@ namespace prenav::render {
 
 /// A contiguous run of triangles from one mesh of the file (an OBJ object, glTF primitive...).
 struct MeshPart {
-  std::string name;      // the file's mesh name (may be empty)
-  std::string material;  // the file's material name (may be empty)
+  std::string name;               // the file's mesh name (may be empty)
+  std::string material;           // the file's material name (may be empty)
   std::uint32_t first_index = 0;  // into Mesh::indices
   std::uint32_t index_count = 0;
 };

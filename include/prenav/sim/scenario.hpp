@@ -36,11 +36,13 @@
 //         add_to_R: true        # the filter knows the jitter's size (default true)
 //       noise_sigma: 0          # optional additive Gaussian pixel noise (8-bit levels)
 //       blur_sigma_px: 0        # optional Gaussian blur of the truth image
+//   faults: {...}               # optional fault injection, sim/faults.hpp
 #include <prenav/dynamics/config.hpp>
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/filter/config.hpp>
 #include <prenav/geo/relative_pose.hpp>
 #include <prenav/render/batch_renderer.hpp>
+#include <prenav/sim/faults.hpp>
 #include <prenav/update/image_update.hpp>
 
 #include <cstdint>
@@ -73,7 +75,7 @@ struct ImageSensorConfig {
   render::RendererConfig renderer;
   update::UpdateConfig update;
   JitterConfig jitter;
-  double noise_sigma = 0.0;      // 8-bit levels
+  double noise_sigma = 0.0;  // 8-bit levels
   double blur_sigma_px = 0.0;
 };
 
@@ -94,6 +96,7 @@ struct Scenario {
   dynamics::FormationConfig formation;
   filter::FilterConfig filter;
   InitialErrorConfig initial_error;
+  FaultConfig faults;  // optional `faults` mapping (sim/faults.hpp); default: none
 
   SensorKind sensor = SensorKind::kImage;
   double sensor_rate_hz = 1.0;

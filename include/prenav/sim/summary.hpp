@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -21,11 +22,14 @@ struct EnsembleInfo {
   std::string description;
   std::string sensor;
   std::string imu;
-  int runs_total = 0;          // runs of the whole (unsharded) ensemble
+  int runs_total = 0;  // runs of the whole (unsharded) ensemble
   std::uint64_t seed = 0;
   double duration_s = 0.0;
   double sensor_rate_hz = 0.0;
-  std::string shard;           // "I/N" for a shard, empty for the whole ensemble
+  std::string shard;  // "I/N" for a shard, empty for the whole ensemble
+  // End of the image dropout window (s after the start; NaN when none): the summary reports
+  // how long the errors took to return inside 1 sigma after it.
+  double image_dropout_end_s = std::numeric_limits<double>::quiet_NaN();
 
   static EnsembleInfo of(const Scenario& s);
 };
@@ -41,7 +45,11 @@ void write_run_csv(const std::string& path, const std::string& scenario, const R
 RunResult read_run_csv(const std::string& path);
 
 /// The ensemble statistics of `runs` (any order; sorted by run index inside). All runs must have
-/// the same epochs. `wall_s` is stored as given.
+/// the same epochs. `wall_s` is stored as given. Its "integrity" block counts the update
+/// outcomes (accepted, gated, no_target, search_failed, dropout), the injected faults and how
+/// many of the corrupted frames were accepted, and the divergent runs: a run diverges when an
+/// error component (relative position or attitude, W) stays beyond 3 filter sigmas for more
+/// than 5 s.
 nlohmann::json summarize(const EnsembleInfo& info, std::vector<RunResult> runs, double wall_s);
 
 /// Read every DIR/runs/*.csv and DIR/summary.json of the shard folders, check they belong to

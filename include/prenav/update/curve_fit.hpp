@@ -9,8 +9,8 @@ namespace prenav::update {
 /// of freedom. The centre m is held at `centre` (the search's best match).
 struct NegatedGaussian {
   double b = 0.0, A = 0.0, s = 0.0, centre = 0.0;
-  double rms = 0.0;   // residual of the fit
-  bool ok = false;    // false: fewer than 3 distinct abscissae, or no A > 0 fits
+  double rms = 0.0;  // residual of the fit
+  bool ok = false;   // false: fewer than 3 distinct abscissae, or no A > 0 fits
 };
 NegatedGaussian fit_negated_gaussian(const std::vector<double>& a, const std::vector<double>& c,
                                      double centre, double s_min, double s_max);

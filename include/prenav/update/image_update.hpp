@@ -148,7 +148,7 @@ struct UpdateConfig {
   // model_scale_sigma adds model_scale_sigma^2 s_c s_c^T to the position block. Shape
   // differences tilt the best fit: model_attitude_sigma per axis. Both 0 when the frames come
   // from the predicted model itself.
-  double model_scale_sigma = 0.0;    // fraction
+  double model_scale_sigma = 0.0;     // fraction
   double model_attitude_sigma = 0.0;  // rad
   ThesisSearchConfig thesis;
   GaussNewtonConfig gauss_newton;

@@ -60,8 +60,8 @@ cv::Mat prewitt_magnitude(const cv::Mat& image_f32);
 
 /// An image in a metric's feature space.
 struct FeatureImage {
-  cv::Mat data;        // CV_32F, continuous
-  bool empty = true;   // the image was constant: no normalised form, no score
+  cv::Mat data;       // CV_32F, continuous
+  bool empty = true;  // the image was constant: no normalised form, no score
 };
 
 /// The feature image of `image` (any type to_gray_float takes).

@@ -1,0 +1,250 @@
+// prenav_replay: run the relative-navigation estimator over a recorded (or simulated) dataset in
+// the ASL/EuRoC layout (include/prenav/io/dataset.hpp).
+//
+//   prenav_replay DATASET --config CONFIG.yaml [--out DIR] [--realtime] [--speed X]
+//                 [--image-delay S] [--bad-input fail|skip] [--no-plots]
+//
+// Writes DIR/estimate_tum.txt (the tanker's pose relative to the receiver body, TUM format,
+// one line per logged epoch, flushed as it goes; with --realtime the live estimates go to
+// DIR/estimate_realtime_tum.txt and estimate_tum.txt holds them with every delayed measurement
+// applied), DIR/runs/run_0000.csv (the simulator's
+// per-step CSV) and DIR/summary.json; with ground truth also DIR/truth_tum.txt, the simulator's
+// error summary and its plots (scripts/plot_sim.py). Exit status: 0 done, 2 bad arguments, a
+// bad configuration or bad data under the fail policy (the message names file:line; results
+// of the data before it are written), 1 any other failure.
+#include <prenav/io/config.hpp>
+#include <prenav/io/dataset.hpp>
+#include <prenav/sim/replay.hpp>
+#include <prenav/sim/summary.hpp>
+
+#include <CLI/CLI.hpp>
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr int kBadInput = 2;
+
+std::vector<std::string> config_dirs() {
+  std::vector<std::string> dirs;
+  if (const char* env = std::getenv("PRENAV_CONFIG_DIR"); env != nullptr && *env != '\0') {
+    dirs.emplace_back(env);
+  }
+  dirs.emplace_back(std::string(PRENAV_SOURCE_DIR) + "/config");
+  dirs.emplace_back(PRENAV_CONFIG_INSTALL_DIR);
+  return dirs;
+}
+
+std::string shell_quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const auto i = static_cast<std::size_t>(pos);
+  const std::size_t j = std::min(i + 1, v.size() - 1);
+  return v[i] + (pos - static_cast<double>(i)) * (v[j] - v[i]);
+}
+
+json number_or_null(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
+
+// Everything the replay knows, written whether it finished or stopped at bad data.
+void write_results(const fs::path& out, const prenav::sim::ReplayConfig& config,
+                   const prenav::io::Dataset& data, const prenav::sim::ReplayResult& r,
+                   double wall_s, bool realtime, const std::string& stopped) {
+  prenav::sim::write_run_csv((out / "runs" / prenav::sim::run_file_name(0)).string(), config.name,
+                             r.run);
+  if (realtime) {
+    // The estimates once the delayed measurements are in (the live ones went to
+    // estimate_realtime_tum.txt as they were made).
+    prenav::io::TumWriter tum((out / "estimate_tum.txt").string());
+    for (std::size_t k = 0; k < r.estimates.size(); ++k) {
+      tum.write(r.row_t_ns[k], r.estimates[k].p_LW_W_m, r.estimates[k].C_L_W);
+    }
+  }
+  json j;
+  prenav::sim::RunResult with_truth;
+  for (std::size_t k = 0; k < r.run.samples.size(); ++k) {
+    if (r.row_has_truth[k]) with_truth.samples.push_back(r.run.samples[k]);
+  }
+  if (!with_truth.samples.empty()) {
+    j = prenav::sim::summarize(prenav::sim::replay_info(config, data), {with_truth}, wall_s);
+  } else {
+    j = json::object();
+    j["scenario"] = config.name;
+    j["wall_s"] = wall_s;
+  }
+  json issues = json::array();
+  std::map<std::string, int> by_kind;
+  for (const prenav::io::DataIssue& i : r.skipped) {
+    ++by_kind[i.kind];
+    if (issues.size() < 100) issues.push_back(i.text());
+  }
+  json kinds = json::object();
+  for (const auto& [k, n] : by_kind) kinds[k] = n;
+  j["replay"] = {{"dataset", data.root},
+                 {"realtime", realtime},
+                 {"bad_input_policy", prenav::io::policy_name(config.data.policy)},
+                 {"rows", r.run.samples.size()},
+                 {"images", r.images},
+                 {"updates_applied", r.updates_applied},
+                 {"delayed_updates", r.delayed_updates},
+                 {"max_buffered_events", r.max_buffered_events},
+                 {"skipped", r.skipped.size()},
+                 {"skipped_by_kind", kinds},
+                 {"skipped_first", issues},
+                 {"image_to_estimate_latency_ms",
+                  {{"median", number_or_null(quantile(r.latency_ms, 0.5))},
+                   {"p95", number_or_null(quantile(r.latency_ms, 0.95))},
+                   {"max", number_or_null(quantile(r.latency_ms, 1.0))}}},
+                 {"stopped_at", stopped.empty() ? json(nullptr) : json(stopped)}};
+  prenav::sim::write_json((out / "summary.json").string(), j);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Replay a recorded or simulated dataset (ASL/EuRoC layout) through the "
+      "relative-navigation estimator"};
+  std::string dataset_dir, config_path, out, policy;
+  bool realtime = false, no_plots = false;
+  std::optional<double> speed, image_delay;
+  std::string plot_script = std::string(PRENAV_SOURCE_DIR) + "/scripts/plot_sim.py";
+  app.add_option("dataset", dataset_dir, "dataset folder (imu0/, cam0/, ...)")->required();
+  app.add_option("--config", config_path, "replay or scenario YAML")->required();
+  app.add_option("--out", out, "output folder (default: replay_out/<dataset folder name>)");
+  app.add_flag("--realtime", realtime,
+               "pace at sensor time, image update on its own thread, delayed measurements");
+  app.add_option("--speed", speed, "--realtime: sensor seconds per wall second (default 1)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--image-delay", image_delay,
+                 "--realtime: artificial image-processing delay, seconds")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--bad-input", policy, "fail (default: the config's) or skip")
+      ->check(CLI::IsMember({"fail", "skip"}));
+  app.add_flag("--no-plots", no_plots, "skip the PNG plots");
+  app.add_option("--plot-script", plot_script, "the matplotlib script that draws the plots");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return kBadInput;
+  }
+
+  prenav::sim::ReplayConfig config;
+  try {
+    config = prenav::sim::read_replay_config(config_path, config_dirs());
+  } catch (const prenav::io::ConfigError& e) {
+    fmt::print(stderr, "prenav_replay: {}\n", e.what());
+    return kBadInput;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "prenav_replay: {}: {}\n", config_path, e.what());
+    return kBadInput;
+  }
+  config.realtime = realtime;
+  if (speed) config.speed = *speed;
+  if (image_delay) config.image_delay_s = *image_delay;
+  if (!policy.empty()) config.data.policy = prenav::io::policy_from_name(policy);
+
+  prenav::io::Dataset data;
+  try {
+    data = prenav::io::load_dataset(dataset_dir, config.data);
+  } catch (const prenav::io::DatasetError& e) {
+    fmt::print(stderr, "prenav_replay: {}\n", e.what());
+    return kBadInput;
+  }
+  if (config.name == "replay")
+    config.name = fs::path(dataset_dir).lexically_normal().filename().string();
+  if (out.empty()) out = "replay_out/" + config.name;
+  for (const prenav::io::DataIssue& i : data.skipped) {
+    fmt::print(stderr, "prenav_replay: skipped: {}\n", i.text());
+  }
+
+  const auto t_start = std::chrono::steady_clock::now();
+  const auto wall = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  };
+  std::unique_ptr<prenav::sim::ReplayEngine> engine;
+  try {
+    fs::create_directories(fs::path(out) / "runs");
+    prenav::io::TumWriter tum(
+        (fs::path(out) / (realtime ? "estimate_realtime_tum.txt" : "estimate_tum.txt")).string());
+    std::unique_ptr<prenav::io::TumWriter> truth_tum;
+    if (data.has_truth()) {
+      truth_tum =
+          std::make_unique<prenav::io::TumWriter>((fs::path(out) / "truth_tum.txt").string());
+      for (const prenav::io::TruthRecord& t : data.truth) {
+        const prenav::filter::RelativeNavSolution s = prenav::sim::truth_solution(t);
+        truth_tum->write(t.t_ns, s.p_LW_W_m, s.C_L_W);
+      }
+    }
+    fmt::print("prenav_replay: {} ({} IMU samples, {} images{}){} -> {}\n", dataset_dir,
+               data.imu_records.size(), data.images.size(),
+               data.has_truth() ? ", ground truth" : "", realtime ? " in real time" : "", out);
+    engine = std::make_unique<prenav::sim::ReplayEngine>(config, data);
+    const prenav::sim::ReplayResult r =
+        engine->run([&](const prenav::sim::RunSample&, std::int64_t t_ns,
+                        const prenav::filter::RelativeNavSolution& est) {
+          tum.write(t_ns, est.p_LW_W_m, est.C_L_W);
+        });
+    for (std::size_t k = data.skipped.size(); k < r.skipped.size(); ++k) {
+      fmt::print(stderr, "prenav_replay: skipped: {}\n", r.skipped[k].text());
+    }
+    write_results(out, engine->config(), data, r, wall(), realtime, "");
+    fmt::print("prenav_replay: {} rows, {} of {} images applied, {} bad records skipped\n",
+               r.run.samples.size(), r.updates_applied, r.images, r.skipped.size());
+  } catch (const prenav::io::DatasetError& e) {
+    fmt::print(stderr, "prenav_replay: {}\n", e.what());
+    if (engine) {
+      try {
+        write_results(out, engine->config(), data, engine->partial(), wall(), realtime, e.what());
+        fmt::print(stderr, "prenav_replay: the results before it are in {}\n", out);
+      } catch (const std::exception& w) {
+        fmt::print(stderr, "prenav_replay: {}\n", w.what());
+      }
+    }
+    return kBadInput;
+  } catch (const prenav::io::ConfigError& e) {
+    fmt::print(stderr, "prenav_replay: {}\n", e.what());  // a model sidecar
+    return kBadInput;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "prenav_replay: {}\n", e.what());
+    return 1;
+  }
+  if (!no_plots && data.has_truth()) {
+    if (!fs::exists(plot_script)) {
+      fmt::print(stderr, "prenav_replay: no plot script at {}; plots skipped\n", plot_script);
+    } else {
+      const std::string cmd =
+          "/usr/bin/python3 " + shell_quote(plot_script) + " " + shell_quote(out);
+      if (std::system(cmd.c_str()) != 0) {
+        fmt::print(stderr, "prenav_replay: plotting failed ({}); the CSV and JSON results stand\n",
+                   cmd);
+      }
+    }
+  }
+  return 0;
+}

@@ -1,0 +1,788 @@
+#include <prenav/geo/rotation.hpp>
+#include <prenav/io/config.hpp>
+#include <prenav/io/dataset.hpp>
+
+#include <fmt/core.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+namespace prenav::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kImuCsv = "imu0/data.csv";
+constexpr const char* kCamCsv = "cam0/data.csv";
+constexpr const char* kWingTruthCsv = "state_groundtruth_estimate0/data.csv";
+constexpr const char* kLeadTruthCsv = "leader_groundtruth0/data.csv";
+constexpr const char* kInitialYaml = "initial_state.yaml";
+
+std::string fmt17(double x) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", x);
+  return buf;
+}
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string::npos) return "";
+  const auto e = s.find_last_not_of(" \t\r\n");
+  return s.substr(b, e - b + 1);
+}
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> out;
+  std::string field;
+  std::istringstream in(line);
+  while (std::getline(in, field, ',')) out.push_back(trim(field));
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+bool parse_int64(const std::string& s, std::int64_t* v) {
+  if (s.empty()) return false;
+  errno = 0;
+  char* end = nullptr;
+  const long long x = std::strtoll(s.c_str(), &end, 10);
+  if (errno != 0 || end != s.c_str() + s.size()) return false;
+  *v = static_cast<std::int64_t>(x);
+  return true;
+}
+
+// Any strtod number, NaN and Inf included (they are caught as non_finite, not malformed).
+bool parse_double(const std::string& s, double* v) {
+  if (s.empty()) return false;
+  char* end = nullptr;
+  const double x = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size()) return false;
+  *v = x;
+  return true;
+}
+
+struct CsvLine {
+  int line = 0;
+  std::vector<std::string> fields;
+};
+
+// Data lines of a CSV: '#' comment/header lines and blank lines are skipped.
+std::vector<CsvLine> read_csv(const std::string& path) {
+  std::ifstream f(path);
+  std::vector<CsvLine> out;
+  std::string line;
+  int n = 0;
+  while (std::getline(f, line)) {
+    ++n;
+    const std::string t = trim(line);
+    if (t.empty() || t[0] == '#') continue;
+    out.push_back(CsvLine{n, split(t)});
+  }
+  return out;
+}
+
+// Parse "timestamp, n numbers" lines into (t_ns, values); issues for malformed and non-finite.
+struct NumericRow {
+  std::int64_t t_ns = 0;
+  std::vector<double> v;
+  int line = 0;
+};
+
+// One CSV stream checked record by record under the policy. `accept` gets a parsed row and
+// returns an issue kind/message to reject it (empty kind: accepted).
+class StreamChecker {
+ public:
+  StreamChecker(Dataset& d, const DatasetOptions& o, std::string file)
+      : d_(d), o_(o), file_(std::move(file)) {}
+
+  // Returns false when the stream must stop (kFail).
+  bool report(const std::string& kind, int line, const std::string& message) {
+    DataIssue i{kind, file_, line, message};
+    if (o_.policy == BadInputPolicy::kSkip) {
+      d_.skipped.push_back(std::move(i));
+      return true;
+    }
+    // The data stop before this record: the stream is valid up to its last good time.
+    const std::int64_t stop = last_good_ns_ == INT64_MIN ? INT64_MIN + 1 : last_good_ns_ + 1;
+    if (!d_.stop_at || stop < d_.stop_t_ns) {
+      d_.stop_at = i;
+      d_.stop_t_ns = stop;
+    }
+    return false;
+  }
+  void good(std::int64_t t_ns) { last_good_ns_ = t_ns; }
+  std::int64_t last_good_ns() const { return last_good_ns_; }
+  const std::string& file() const { return file_; }
+
+ private:
+  Dataset& d_;
+  const DatasetOptions& o_;
+  std::string file_;
+  std::int64_t last_good_ns_ = INT64_MIN;
+};
+
+// Rows of `columns` numbers after the timestamp, finite, strictly increasing in time.
+std::vector<NumericRow> read_numeric(const std::string& path, StreamChecker& c, int columns,
+                                     double gap_ns = 0.0) {
+  std::vector<NumericRow> rows;
+  for (const CsvLine& l : read_csv(path)) {
+    NumericRow r;
+    r.line = l.line;
+    if (static_cast<int>(l.fields.size()) != columns + 1) {
+      if (!c.report("malformed", l.line,
+                    fmt::format("expected {} comma-separated fields, got {}", columns + 1,
+                                l.fields.size()))) {
+        break;
+      }
+      continue;
+    }
+    if (!parse_int64(l.fields[0], &r.t_ns)) {
+      if (!c.report("malformed", l.line,
+                    fmt::format("timestamp '{}' is not an integer (ns)", l.fields[0]))) {
+        break;
+      }
+      continue;
+    }
+    r.v.resize(static_cast<std::size_t>(columns));
+    int bad = -1;
+    for (int k = 0; k < columns; ++k) {
+      if (!parse_double(l.fields[static_cast<std::size_t>(k + 1)],
+                        &r.v[static_cast<std::size_t>(k)])) {
+        bad = k + 1;
+        break;
+      }
+    }
+    if (bad >= 0) {
+      if (!c.report("malformed", l.line,
+                    fmt::format("field {} '{}' is not a number", bad + 1,
+                                l.fields[static_cast<std::size_t>(bad)]))) {
+        break;
+      }
+      continue;
+    }
+    int nonfinite = -1;
+    for (int k = 0; k < columns && nonfinite < 0; ++k) {
+      if (!std::isfinite(r.v[static_cast<std::size_t>(k)])) nonfinite = k + 1;
+    }
+    if (nonfinite >= 0) {
+      if (!c.report("non_finite", l.line,
+                    fmt::format("field {} is {}", nonfinite + 1,
+                                l.fields[static_cast<std::size_t>(nonfinite)]))) {
+        break;
+      }
+      continue;
+    }
+    if (c.last_good_ns() != INT64_MIN && r.t_ns <= c.last_good_ns()) {
+      const bool dup = r.t_ns == c.last_good_ns();
+      if (!c.report(dup ? "duplicate" : "non_monotonic", l.line,
+                    fmt::format("timestamp {} {} the previous one ({})", r.t_ns,
+                                dup ? "repeats" : "is before", c.last_good_ns()))) {
+        break;
+      }
+      continue;
+    }
+    if (gap_ns > 0.0 && c.last_good_ns() != INT64_MIN &&
+        static_cast<double>(r.t_ns - c.last_good_ns()) > gap_ns) {
+      // A gap is reported but the record is good: under kSkip it is kept.
+      if (!c.report("gap", l.line,
+                    fmt::format("gap of {:.3f} ms before timestamp {} (more than {:.3f} ms)",
+                                static_cast<double>(r.t_ns - c.last_good_ns()) * 1e-6, r.t_ns,
+                                gap_ns * 1e-6))) {
+        break;
+      }
+    }
+    c.good(r.t_ns);
+    rows.push_back(std::move(r));
+  }
+  return rows;
+}
+
+[[noreturn]] void structural(const std::string& kind, const std::string& file,
+                             const std::string& message) {
+  throw DatasetError(DataIssue{kind, file, 0, message});
+}
+
+Eigen::Matrix4d read_T_BS(const ConfigNode& n) {
+  const ConfigNode t = n.child("T_BS");
+  if (t.get_int("rows") != 4 || t.get_int("cols") != 4) t.fail("rows", "T_BS must be 4x4");
+  const Eigen::VectorXd d = t.get_vector("data", 16);
+  t.finish();
+  Eigen::Matrix4d T;
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) T(r, c) = d(4 * r + c);
+  }
+  return T;
+}
+
+// Common keys of EuRoC sensor files that carry no information for prenav.
+void take_descriptive(const ConfigNode& n) {
+  (void)n.get_string_or("sensor_type", "");
+  (void)n.get_string_or("comment", "");
+}
+
+ImuSensorInfo read_imu_sensor(const std::string& path) {
+  const ConfigNode n = ConfigNode::load_file(path);
+  take_descriptive(n);
+  ImuSensorInfo i;
+  i.rate_hz = n.get_positive("rate_hz");
+  i.preset = n.get_string_or("prenav_preset", "");
+  i.gyroscope_noise_density =
+      n.has("gyroscope_noise_density") ? n.get_nonnegative("gyroscope_noise_density") : 0.0;
+  i.gyroscope_random_walk =
+      n.has("gyroscope_random_walk") ? n.get_nonnegative("gyroscope_random_walk") : 0.0;
+  i.accelerometer_noise_density =
+      n.has("accelerometer_noise_density") ? n.get_nonnegative("accelerometer_noise_density") : 0.0;
+  i.accelerometer_random_walk =
+      n.has("accelerometer_random_walk") ? n.get_nonnegative("accelerometer_random_walk") : 0.0;
+  if (n.has("T_BS")) {
+    const Eigen::Matrix4d T = read_T_BS(n);
+    // The filter mechanizes the IMU frame as the wing body frame.
+    if (!T.isIdentity(1e-12)) n.fail("T_BS", "the IMU frame must be the body frame (identity)");
+  }
+  n.finish();
+  return i;
+}
+
+CameraSensorInfo read_camera_sensor(const std::string& path) {
+  const ConfigNode n = ConfigNode::load_file(path);
+  take_descriptive(n);
+  CameraSensorInfo c;
+  c.rate_hz = n.get_positive("rate_hz");
+  const std::string model = n.get_string_or("camera_model", "pinhole");
+  if (model != "pinhole") n.fail("camera_model", "only the pinhole model is supported");
+  const Eigen::VectorXd res = n.get_vector("resolution", 2);
+  const Eigen::VectorXd k = n.get_vector("intrinsics", 4);
+  if (!(res(0) >= 1 && res(1) >= 1) || res(0) != std::floor(res(0)) ||
+      res(1) != std::floor(res(1))) {
+    n.fail("resolution", "must be two positive integers [width, height]");
+  }
+  if (!(k(0) > 0.0 && k(1) > 0.0) || !k.allFinite()) {
+    n.fail("intrinsics", "[fx, fy, cx, cy] with positive focal lengths");
+  }
+  (void)n.get_string_or("distortion_model", "none");
+  if (n.has("distortion_coefficients")) {
+    const Eigen::VectorXd d = n.get_vector("distortion_coefficients", 4);
+    if (!d.isZero(0.0)) {
+      n.fail("distortion_coefficients",
+             "prenav renders an ideal pinhole: images must be undistorted");
+    }
+  }
+  c.intrinsics.width = static_cast<int>(res(0));
+  c.intrinsics.height = static_cast<int>(res(1));
+  c.intrinsics.fx = k(0);
+  c.intrinsics.fy = k(1);
+  c.intrinsics.cx = k(2);
+  c.intrinsics.cy = k(3);
+  const Eigen::Matrix4d T = read_T_BS(n);
+  const Eigen::Matrix3d C_c_W = T.topLeftCorner<3, 3>();
+  if (!(C_c_W * C_c_W.transpose()).isIdentity(1e-9) || C_c_W.determinant() < 0.0) {
+    n.fail("T_BS", "its rotation is not a rotation matrix");
+  }
+  c.mount.C_W_c = C_c_W.transpose();
+  c.mount.p_c_W_m = T.block<3, 1>(0, 3);
+  n.finish();
+  return c;
+}
+
+std::int64_t read_ns(const ConfigNode& n, const std::string& key) {
+  std::int64_t v = 0;
+  if (!parse_int64(n.get_string(key), &v)) n.fail(key, "must be an integer (ns)");
+  return v;
+}
+
+Eigen::Matrix3d mat3_of(const Eigen::VectorXd& v) {
+  Eigen::Matrix3d M;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) M(r, c) = v(3 * r + c);
+  }
+  return M;
+}
+
+InitialState read_initial(const std::string& path) {
+  const ConfigNode n = ConfigNode::load_file(path);
+  InitialState s;
+  s.t_ns = read_ns(n, "t_ns");
+  const double t_s = to_s(s.t_ns);
+  const ConfigNode w = n.child("wing");
+  s.x.wing.t_s = t_s;
+  s.x.wing.C_b_e = mat3_of(w.get_vector("C_b_e", 9));
+  if (!(s.x.wing.C_b_e * s.x.wing.C_b_e.transpose()).isIdentity(1e-9)) {
+    w.fail("C_b_e", "is not a rotation matrix");
+  }
+  s.x.wing.v_eb_e = w.get_vec3("v_eb_e_m_per_s");
+  s.x.wing.p_eb_e = w.get_vec3("p_eb_e_m");
+  s.x.accel_bias_b = w.get_vec3("accel_bias_m_per_s2");
+  s.x.gyro_bias_b = w.get_vec3("gyro_bias_rad_per_s");
+  w.finish();
+  const ConfigNode l = n.child("lead");
+  s.x.lead.t_s = t_s;
+  s.x.lead.p_L_e = l.get_vec3("p_L_e_m");
+  s.x.lead.v_L_L = l.get_vec3("v_L_L_m_per_s");
+  s.x.lead.rpy_rad = l.get_vec3("rpy_rad");
+  l.finish();
+  if (n.has("covariance")) {
+    const Eigen::VectorXd v = n.get_vector("covariance", filter::kStateDim * filter::kStateDim);
+    filter::Mat24 P;
+    for (int r = 0; r < filter::kStateDim; ++r) {
+      for (int c = 0; c < filter::kStateDim; ++c) P(r, c) = v(filter::kStateDim * r + c);
+    }
+    if (!P.allFinite() || !P.isApprox(P.transpose(), 1e-12)) {
+      n.fail("covariance", "must be a finite symmetric 24x24 matrix");
+    }
+    s.P0 = P;
+  }
+  n.finish();
+  return s;
+}
+
+BodyState body_of(const NumericRow& r) {
+  BodyState b;
+  b.nav.t_s = to_s(r.t_ns);
+  b.nav.p_eb_e = Eigen::Vector3d(r.v[0], r.v[1], r.v[2]);
+  b.nav.C_b_e = geo::quat_to_dcm(geo::Quat(r.v[3], r.v[4], r.v[5], r.v[6]));
+  b.nav.v_eb_e = Eigen::Vector3d(r.v[7], r.v[8], r.v[9]);
+  b.gyro_bias_rad_per_s = Eigen::Vector3d(r.v[10], r.v[11], r.v[12]);
+  b.accel_bias_m_per_s2 = Eigen::Vector3d(r.v[13], r.v[14], r.v[15]);
+  return b;
+}
+
+template <class Record>
+void truncate(std::vector<Record>& v, std::int64_t stop_t_ns) {
+  v.erase(std::remove_if(v.begin(), v.end(), [&](const Record& r) { return r.t_ns >= stop_t_ns; }),
+          v.end());
+}
+
+std::FILE* open_or_throw(const fs::path& p, const char* header) {
+  std::FILE* f = std::fopen(p.string().c_str(), "w");
+  if (f == nullptr) throw std::runtime_error("cannot write " + p.string());
+  if (header != nullptr) std::fputs(header, f);
+  return f;
+}
+
+void put(std::FILE* f, const std::string& s, const std::string& what) {
+  if (std::fputs(s.c_str(), f) < 0) throw std::runtime_error("error writing " + what);
+}
+
+std::string vec_text(const double* v, int n) {
+  std::string s = "[";
+  for (int k = 0; k < n; ++k) s += (k ? ", " : "") + fmt17(v[k]);
+  return s + "]";
+}
+std::string vec_text(const Eigen::Vector3d& v) { return vec_text(v.data(), 3); }
+std::string mat_text(const Eigen::Matrix3d& M) {
+  double d[9];
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) d[3 * r + c] = M(r, c);
+  }
+  return vec_text(d, 9);
+}
+
+std::string t_bs_text(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+  double d[16] = {0};
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) d[4 * r + c] = R(r, c);
+    d[4 * r + 3] = t(r);
+  }
+  d[15] = 1.0;
+  return "T_BS:\n  cols: 4\n  rows: 4\n  data: " + vec_text(d, 16) + "\n";
+}
+
+std::string truth_line(std::int64_t t_ns, const BodyState& b) {
+  const geo::Quat q = geo::dcm_to_quat(b.nav.C_b_e);
+  std::string s = std::to_string(t_ns);
+  const double v[16] = {b.nav.p_eb_e.x(),
+                        b.nav.p_eb_e.y(),
+                        b.nav.p_eb_e.z(),
+                        q.w(),
+                        q.x(),
+                        q.y(),
+                        q.z(),
+                        b.nav.v_eb_e.x(),
+                        b.nav.v_eb_e.y(),
+                        b.nav.v_eb_e.z(),
+                        b.gyro_bias_rad_per_s.x(),
+                        b.gyro_bias_rad_per_s.y(),
+                        b.gyro_bias_rad_per_s.z(),
+                        b.accel_bias_m_per_s2.x(),
+                        b.accel_bias_m_per_s2.y(),
+                        b.accel_bias_m_per_s2.z()};
+  for (double x : v) s += "," + fmt17(x);
+  return s + "\n";
+}
+
+constexpr const char* kTruthHeader =
+    "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], "
+    "q_RS_z [], v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], "
+    "b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], "
+    "b_a_RS_S_z [m s^-2]\n";
+
+}  // namespace
+
+// ---- issues ---------------------------------------------------------------------------------
+
+const char* policy_name(BadInputPolicy p) { return p == BadInputPolicy::kFail ? "fail" : "skip"; }
+
+BadInputPolicy policy_from_name(const std::string& name) {
+  if (name == "fail") return BadInputPolicy::kFail;
+  if (name == "skip") return BadInputPolicy::kSkip;
+  throw std::invalid_argument("bad-input policy must be fail or skip, got '" + name + "'");
+}
+
+std::string DataIssue::text() const {
+  return line > 0 ? fmt::format("{}:{}: {}", file, line, message)
+                  : fmt::format("{}: {}", file, message);
+}
+
+DatasetError::DatasetError(DataIssue issue)
+    : std::runtime_error(issue.text()), issue_(std::move(issue)) {}
+
+std::int64_t to_ns(double t_s) { return static_cast<std::int64_t>(std::llround(t_s * 1e9)); }
+
+ins::ImuSample imu_sample_of(const ImuRecord& r, std::int64_t previous_t_ns) {
+  return ins::ImuSample::from_rates(
+      to_s(r.t_ns), static_cast<double>(r.t_ns - previous_t_ns) * 1e-9, r.omega_ib_b, r.f_ib_b);
+}
+
+// ---- reading --------------------------------------------------------------------------------
+
+Dataset load_dataset(const std::string& dir, const DatasetOptions& options) {
+  Dataset d;
+  d.root = dir;
+  const fs::path root(dir);
+  if (!fs::is_directory(root)) structural("missing_file", dir, "no such dataset folder");
+  const auto file = [&](const char* rel) { return (root / rel).string(); };
+  const auto need = [&](const char* rel) {
+    if (!fs::is_regular_file(root / rel))
+      structural("missing_file", file(rel), "missing (required)");
+  };
+
+  // Sensor descriptions: a broken one is a configuration error of the dataset (file:line:key).
+  need("imu0/sensor.yaml");
+  need(kImuCsv);
+  try {
+    d.imu = read_imu_sensor(file("imu0/sensor.yaml"));
+    if (fs::exists(root / "cam0")) {
+      need("cam0/sensor.yaml");
+      need(kCamCsv);
+      if (!fs::is_directory(root / "cam0/data")) {
+        structural("missing_file", file("cam0/data"), "missing image folder");
+      }
+      d.camera = read_camera_sensor(file("cam0/sensor.yaml"));
+    }
+    if (fs::exists(root / kInitialYaml)) d.initial = read_initial(file(kInitialYaml));
+  } catch (const ConfigError& e) {
+    // Its text already starts "file:line: "; keep the rest as the message.
+    std::string m = e.what();
+    const std::string prefix = fmt::format("{}:{}: ", e.file(), e.line());
+    if (m.rfind(prefix, 0) == 0) m = m.substr(prefix.size());
+    throw DatasetError(DataIssue{"malformed", e.file(), e.line(), m});
+  }
+
+  // IMU.
+  {
+    StreamChecker c(d, options, file(kImuCsv));
+    const double gap_ns = options.max_gap_intervals * 1e9 / d.imu.rate_hz;
+    for (NumericRow& r : read_numeric(file(kImuCsv), c, 6, gap_ns)) {
+      if (d.initial && r.t_ns <= d.initial->t_ns) {
+        if (!c.report("non_monotonic", r.line,
+                      fmt::format("timestamp {} is not after the initial state's ({})", r.t_ns,
+                                  d.initial->t_ns))) {
+          break;
+        }
+        continue;
+      }
+      d.imu_records.push_back(ImuRecord{r.t_ns, Eigen::Vector3d(r.v[0], r.v[1], r.v[2]),
+                                        Eigen::Vector3d(r.v[3], r.v[4], r.v[5]), r.line});
+    }
+    if (d.imu_records.empty() && !d.stop_at)
+      structural("malformed", file(kImuCsv), "no IMU samples");
+  }
+
+  // Camera: timestamps and file names; the files must exist (decoded when replayed).
+  if (d.camera) {
+    StreamChecker c(d, options, file(kCamCsv));
+    for (const CsvLine& l : read_csv(file(kCamCsv))) {
+      std::int64_t t = 0;
+      bool ok = true;
+      if (l.fields.size() != 2 || l.fields[1].empty()) {
+        ok = c.report("malformed", l.line,
+                      fmt::format("expected 'timestamp,filename', got {} fields", l.fields.size()));
+      } else if (!parse_int64(l.fields[0], &t)) {
+        ok = c.report("malformed", l.line,
+                      fmt::format("timestamp '{}' is not an integer (ns)", l.fields[0]));
+      } else if (c.last_good_ns() != INT64_MIN && t <= c.last_good_ns()) {
+        const bool dup = t == c.last_good_ns();
+        ok = c.report(dup ? "duplicate" : "non_monotonic", l.line,
+                      fmt::format("timestamp {} {} the previous one ({})", t,
+                                  dup ? "repeats" : "is before", c.last_good_ns()));
+      } else if (!fs::is_regular_file(root / "cam0/data" / l.fields[1])) {
+        ok = c.report(
+            "missing_file", l.line,
+            fmt::format("image {} does not exist", (root / "cam0/data" / l.fields[1]).string()));
+      } else {
+        c.good(t);
+        d.images.push_back(ImageRecord{t, (root / "cam0/data" / l.fields[1]).string(), l.line});
+        continue;
+      }
+      if (!ok) break;
+    }
+  }
+
+  // Ground truth: both files or neither, the same timestamps.
+  const bool wing_truth = fs::exists(root / kWingTruthCsv);
+  const bool lead_truth = fs::exists(root / kLeadTruthCsv);
+  if (wing_truth != lead_truth) {
+    structural("missing_file", file(wing_truth ? kLeadTruthCsv : kWingTruthCsv),
+               "missing: ground truth needs both the receiver and the tanker file");
+  }
+  if (wing_truth) {
+    StreamChecker cw(d, options, file(kWingTruthCsv));
+    StreamChecker cl(d, options, file(kLeadTruthCsv));
+    const std::vector<NumericRow> w = read_numeric(file(kWingTruthCsv), cw, 16);
+    const std::vector<NumericRow> l = read_numeric(file(kLeadTruthCsv), cl, 16);
+    std::size_t j = 0;
+    for (const NumericRow& rw : w) {
+      while (j < l.size() && l[j].t_ns < rw.t_ns) ++j;
+      if (j == l.size() || l[j].t_ns != rw.t_ns) {
+        if (!cw.report("malformed", rw.line,
+                       fmt::format("no tanker truth at timestamp {} in {}", rw.t_ns,
+                                   file(kLeadTruthCsv)))) {
+          break;
+        }
+        continue;
+      }
+      d.truth.push_back(TruthRecord{rw.t_ns, body_of(rw), body_of(l[j]), rw.line});
+    }
+  }
+  if (!d.initial && d.truth.empty() && !d.stop_at) {
+    structural("missing_file", file(kInitialYaml),
+               "missing, and no ground truth to start the filter from");
+  }
+
+  if (d.stop_at) {
+    truncate(d.imu_records, d.stop_t_ns);
+    truncate(d.images, d.stop_t_ns);
+    truncate(d.truth, d.stop_t_ns);
+  }
+  return d;
+}
+
+cv::Mat read_image(const ImageRecord& record, const std::string& csv_path, cv::Size expected,
+                   DataIssue* issue) {
+  const auto fail = [&](const std::string& kind, const std::string& msg) {
+    if (issue != nullptr) *issue = DataIssue{kind, csv_path, record.line, record.path + ": " + msg};
+    return cv::Mat();
+  };
+  if (!fs::is_regular_file(record.path)) return fail("missing_file", "does not exist");
+  cv::Mat m;
+  try {
+    m = cv::imread(record.path, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    return fail("bad_image", std::string("cannot be decoded: ") + e.what());
+  }
+  if (m.empty()) return fail("bad_image", "cannot be decoded as an image");
+  if (m.channels() != 1 || (m.depth() != CV_8U && m.depth() != CV_16U)) {
+    return fail("bad_image",
+                fmt::format("must be single-channel 8 or 16 bit, got {} channel(s), depth {}",
+                            m.channels(), m.depth()));
+  }
+  if (!expected.empty() && m.size() != expected) {
+    return fail("bad_image", fmt::format("is {}x{}, cam0/sensor.yaml says {}x{}", m.cols, m.rows,
+                                         expected.width, expected.height));
+  }
+  if (m.depth() == CV_16U) {
+    cv::Mat f;
+    m.convertTo(f, CV_32F, 255.0 / 65535.0);
+    return f;
+  }
+  return m;
+}
+
+// ---- writing --------------------------------------------------------------------------------
+
+DatasetWriter::DatasetWriter(const std::string& dir, const ImuSensorInfo& imu,
+                             const std::optional<CameraSensorInfo>& camera)
+    : dir_(dir) {
+  const fs::path root(dir);
+  fs::create_directories(root / "imu0");
+  {
+    std::ofstream f(root / "imu0/sensor.yaml");
+    f << "# prenav simulated IMU (the wing body frame); noise densities Kalibr-style\n"
+      << "sensor_type: imu\n"
+      << "rate_hz: " << fmt17(imu.rate_hz) << "\n";
+    if (!imu.preset.empty()) f << "prenav_preset: \"" << imu.preset << "\"\n";
+    f << "gyroscope_noise_density: " << fmt17(imu.gyroscope_noise_density) << "\n"
+      << "gyroscope_random_walk: " << fmt17(imu.gyroscope_random_walk) << "\n"
+      << "accelerometer_noise_density: " << fmt17(imu.accelerometer_noise_density) << "\n"
+      << "accelerometer_random_walk: " << fmt17(imu.accelerometer_random_walk) << "\n"
+      << t_bs_text(Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+    if (!f) throw std::runtime_error("cannot write " + (root / "imu0/sensor.yaml").string());
+  }
+  imu_ =
+      open_or_throw(root / kImuCsv,
+                    "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+                    "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n");
+  if (camera) {
+    fs::create_directories(root / "cam0/data");
+    const render::CameraIntrinsics& k = camera->intrinsics;
+    std::ofstream f(root / "cam0/sensor.yaml");
+    f << "# prenav simulated camera; T_BS: camera -> wing body\n"
+      << "sensor_type: camera\n"
+      << "rate_hz: " << fmt17(camera->rate_hz) << "\n"
+      << "resolution: [" << k.width << ", " << k.height << "]\n"
+      << "camera_model: pinhole\n"
+      << "intrinsics: [" << fmt17(k.fx) << ", " << fmt17(k.fy) << ", " << fmt17(k.cx) << ", "
+      << fmt17(k.cy) << "]\n"
+      << "distortion_model: radial-tangential\n"
+      << "distortion_coefficients: [0, 0, 0, 0]\n"
+      << t_bs_text(camera->mount.C_W_c.transpose(), camera->mount.p_c_W_m);
+    if (!f) throw std::runtime_error("cannot write " + (root / "cam0/sensor.yaml").string());
+    cam_ = open_or_throw(root / kCamCsv, "#timestamp [ns],filename\n");
+  }
+}
+
+DatasetWriter::~DatasetWriter() {
+  try {
+    close();
+  } catch (...) {
+    // A destructor must not throw; close() explicitly to see write errors.
+  }
+}
+
+void DatasetWriter::close() {
+  bool ok = true;
+  for (std::FILE** f : {&imu_, &cam_, &truth_wing_, &truth_lead_}) {
+    if (*f != nullptr) {
+      ok = std::fclose(*f) == 0 && ok;
+      *f = nullptr;
+    }
+  }
+  if (!ok) throw std::runtime_error("error closing the dataset files in " + dir_);
+}
+
+filter::NominalState DatasetWriter::write_initial_state(const filter::NominalState& x,
+                                                        const filter::Mat24* P0) {
+  if (last_imu_ns_ != INT64_MIN) throw std::logic_error("write_initial_state after write_imu");
+  const std::int64_t t_ns = to_ns(x.wing.t_s);
+  const fs::path p = fs::path(dir_) / kInitialYaml;
+  std::ofstream f(p);
+  f << "# prenav filter initial estimate (wing in ECEF, lead per filter::LeadState)\n"
+    << "t_ns: " << t_ns << "\n"
+    << "wing:\n"
+    << "  C_b_e: " << mat_text(x.wing.C_b_e) << "\n"
+    << "  v_eb_e_m_per_s: " << vec_text(x.wing.v_eb_e) << "\n"
+    << "  p_eb_e_m: " << vec_text(x.wing.p_eb_e) << "\n"
+    << "  accel_bias_m_per_s2: " << vec_text(x.accel_bias_b) << "\n"
+    << "  gyro_bias_rad_per_s: " << vec_text(x.gyro_bias_b) << "\n"
+    << "lead:\n"
+    << "  p_L_e_m: " << vec_text(x.lead.p_L_e) << "\n"
+    << "  v_L_L_m_per_s: " << vec_text(x.lead.v_L_L) << "\n"
+    << "  rpy_rad: " << vec_text(x.lead.rpy_rad) << "\n";
+  if (P0 != nullptr) {
+    const filter::Mat24 Pr = P0->transpose();  // column-major storage -> row-major text
+    f << "covariance: " << vec_text(Pr.data(), filter::kStateDim * filter::kStateDim) << "\n";
+  }
+  if (!f) throw std::runtime_error("cannot write " + p.string());
+  have_initial_ = true;
+  last_initial_ns_ = t_ns;
+  filter::NominalState r = x;
+  r.wing.t_s = to_s(t_ns);
+  r.lead.t_s = r.wing.t_s;
+  return r;
+}
+
+ins::ImuSample DatasetWriter::write_imu(const ins::ImuSample& sample) {
+  ImuRecord r;
+  r.t_ns = to_ns(sample.t_s);
+  const std::int64_t previous =
+      last_imu_ns_ != INT64_MIN ? last_imu_ns_
+                                : (have_initial_ ? last_initial_ns_ : r.t_ns - to_ns(sample.dt_s));
+  if (r.t_ns <= previous) {
+    throw std::invalid_argument(
+        fmt::format("write_imu: timestamp {} ns is not after {} ns", r.t_ns, previous));
+  }
+  r.omega_ib_b = sample.omega_ib_b();
+  r.f_ib_b = sample.f_ib_b();
+  std::string line = std::to_string(r.t_ns);
+  for (int k = 0; k < 3; ++k) line += "," + fmt17(r.omega_ib_b(k));
+  for (int k = 0; k < 3; ++k) line += "," + fmt17(r.f_ib_b(k));
+  put(imu_, line + "\n", kImuCsv);
+  last_imu_ns_ = r.t_ns;
+  return imu_sample_of(r, previous);
+}
+
+std::int64_t DatasetWriter::write_image(double t_s, const cv::Mat& frame) {
+  if (cam_ == nullptr) throw std::logic_error("write_image: the dataset has no camera");
+  if (frame.channels() != 1 || (frame.depth() != CV_8U && frame.depth() != CV_16U)) {
+    throw std::invalid_argument("write_image: frames must be single-channel 8 or 16 bit");
+  }
+  const std::int64_t t_ns = to_ns(t_s);
+  const std::string name = std::to_string(t_ns) + ".png";
+  const fs::path p = fs::path(dir_) / "cam0/data" / name;
+  if (!cv::imwrite(p.string(), frame)) throw std::runtime_error("cannot write " + p.string());
+  put(cam_, std::to_string(t_ns) + "," + name + "\n", kCamCsv);
+  return t_ns;
+}
+
+void DatasetWriter::write_truth(double t_s, const BodyState& wing, const BodyState& lead) {
+  if (truth_wing_ == nullptr) {
+    const fs::path root(dir_);
+    fs::create_directories(root / "state_groundtruth_estimate0");
+    fs::create_directories(root / "leader_groundtruth0");
+    truth_wing_ = open_or_throw(root / kWingTruthCsv, kTruthHeader);
+    truth_lead_ = open_or_throw(root / kLeadTruthCsv, kTruthHeader);
+  }
+  const std::int64_t t_ns = to_ns(t_s);
+  put(truth_wing_, truth_line(t_ns, wing), kWingTruthCsv);
+  put(truth_lead_, truth_line(t_ns, lead), kLeadTruthCsv);
+}
+
+void DatasetWriter::write_truth(double t_s, const filter::NominalState& truth,
+                                const Eigen::Vector3d& gyro_bias_rad_per_s,
+                                const Eigen::Vector3d& accel_bias_m_per_s2) {
+  BodyState wing, lead;
+  wing.nav = truth.wing;
+  wing.gyro_bias_rad_per_s = gyro_bias_rad_per_s;
+  wing.accel_bias_m_per_s2 = accel_bias_m_per_s2;
+  lead.nav =
+      ins::NavState{truth.lead.t_s, truth.lead.C_L_e(), truth.lead.v_L_e(), truth.lead.p_L_e};
+  write_truth(t_s, wing, lead);
+}
+
+// ---- TUM ------------------------------------------------------------------------------------
+
+std::string tum_line(std::int64_t t_ns, const Eigen::Vector3d& p, const Eigen::Matrix3d& C) {
+  const geo::Quat q = geo::dcm_to_quat(C);
+  const bool neg = t_ns < 0;
+  const std::uint64_t a =
+      neg ? static_cast<std::uint64_t>(-(t_ns + 1)) + 1 : static_cast<std::uint64_t>(t_ns);
+  // Exact decimal seconds from the integer nanoseconds.
+  return fmt::format("{}{}.{:09d} {} {} {} {} {} {} {}", neg ? "-" : "", a / 1000000000ULL,
+                     a % 1000000000ULL, fmt17(p.x()), fmt17(p.y()), fmt17(p.z()), fmt17(q.x()),
+                     fmt17(q.y()), fmt17(q.z()), fmt17(q.w()));
+}
+
+TumWriter::TumWriter(const std::string& path) {
+  f_ = std::fopen(path.c_str(), "w");
+  if (f_ == nullptr) throw std::runtime_error("cannot write " + path);
+  std::fputs("# timestamp tx ty tz qx qy qz qw\n", f_);
+  std::fflush(f_);
+}
+
+TumWriter::~TumWriter() {
+  if (f_ != nullptr) std::fclose(f_);
+}
+
+void TumWriter::write(std::int64_t t_ns, const Eigen::Vector3d& p, const Eigen::Matrix3d& C) {
+  std::fputs((tum_line(t_ns, p, C) + "\n").c_str(), f_);
+  std::fflush(f_);
+}
+
+}  // namespace prenav::io

@@ -1,0 +1,252 @@
+// prenav_replay as a user runs it (issue 7): outputs of a replay with ground truth (TUM, the
+// sim's CSV and summary), exit statuses and messages for bad arguments, a bad config and bad
+// data under both policies, and the results before bad data kept. IMU-only datasets, so it
+// takes a second.
+#include <prenav/dynamics/formation.hpp>
+#include <prenav/dynamics/level_flight.hpp>
+#include <prenav/filter/state.hpp>
+#include <prenav/io/dataset.hpp>
+#include <prenav/sim/scenario.hpp>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <utility>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace prenav;
+const fs::path kApp = fs::path(PRENAV_BINARY_DIR) / "apps" / "prenav_replay";
+// Per process: ctest runs the tests of this file in parallel processes.
+const fs::path kWork = fs::path(PRENAV_BINARY_DIR) / "test_output" /
+                       ("prenav_replay_app_" + std::to_string(::getpid()));
+const std::string kScenario =
+    std::string(PRENAV_SOURCE_DIR) + "/config/scenarios/precontact_nav.yaml";
+
+struct Result {
+  int status = -1;
+  std::string output;
+};
+
+Result run(const std::string& args) {
+  fs::create_directories(kWork);
+  const fs::path log = kWork / "output.txt";
+  const std::string cmd = kApp.string() + " " + args + " > " + log.string() + " 2>&1";
+  const int raw = std::system(cmd.c_str());
+  std::ifstream f(log);
+  return Result{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1,
+                std::string(std::istreambuf_iterator<char>(f), {})};
+}
+
+std::vector<std::string> lines_of(const fs::path& p) {
+  std::ifstream f(p);
+  std::vector<std::string> v;
+  for (std::string l; std::getline(f, l);) v.push_back(l);
+  return v;
+}
+
+io::BodyState body(const dynamics::BodyTruth& b) {
+  io::BodyState s;
+  s.nav = b.nav_state();
+  return s;
+}
+
+// 2 s of ideal IMU at 100 Hz behind the tanker, truth at t0 and every 0.5 s, no camera.
+fs::path dataset(const std::string& name) {
+  const fs::path dir = kWork / name;
+  fs::remove_all(dir);
+  const sim::Scenario s =
+      sim::read_scenario(kScenario, {std::string(PRENAV_SOURCE_DIR) + "/config"});
+  auto lead = std::make_shared<dynamics::LevelFlight>(s.trajectory);
+  const dynamics::Formation wing(lead, s.formation.geometry, s.formation.schedule);
+  io::ImuSensorInfo imu;
+  imu.rate_hz = 100.0;
+  io::DatasetWriter w(dir.string(), imu, std::nullopt);
+  const double t0 = s.trajectory.t0_s;
+  filter::NominalState x0;
+  x0.wing = wing.at(t0).nav_state();
+  x0.lead = filter::lead_state_from(lead->at(t0).nav_state());
+  x0.lead.t_s = t0;
+  w.write_initial_state(x0);
+  w.write_truth(t0, body(wing.at(t0)), body(lead->at(t0)));
+  for (int i = 1; i <= 200; ++i) {
+    const double t = t0 + i * 0.01;
+    w.write_imu(dynamics::ideal_imu(wing, t, 0.01));
+    if (i % 50 == 0) w.write_truth(t, body(wing.at(t)), body(lead->at(t)));
+  }
+  return dir;
+}
+
+nlohmann::json summary(const fs::path& out) {
+  std::ifstream f(out / "summary.json");
+  return nlohmann::json::parse(f);
+}
+
+TEST(PrenavReplayApp, ReplaysADatasetWithTruthIntoTumCsvAndSummary) {
+  const fs::path d = dataset("good");
+  const fs::path out = kWork / "good_out";
+  fs::remove_all(out);
+  const Result r =
+      run(d.string() + " --config " + kScenario + " --out " + out.string() + " --no-plots");
+  ASSERT_EQ(r.status, 0) << r.output;
+  // One TUM line per logged epoch (t0 and the 4 truth epochs) after the comment line; the
+  // receiver sits behind and below the tanker: the tanker is ahead (x > 0) and above (z < 0).
+  const std::vector<std::string> tum = lines_of(out / "estimate_tum.txt");
+  ASSERT_EQ(tum.size(), 6u) << r.output;
+  EXPECT_EQ(tum[0].substr(0, 1), "#");
+  std::istringstream l(tum[1]);
+  double t, x, y, z, qx, qy, qz, qw;
+  ASSERT_TRUE(l >> t >> x >> y >> z >> qx >> qy >> qz >> qw) << tum[1];
+  EXPECT_GT(x, 0.0);
+  EXPECT_LT(z, 0.0);
+  EXPECT_NEAR(qx * qx + qy * qy + qz * qz + qw * qw, 1.0, 1e-12);
+  EXPECT_EQ(lines_of(out / "truth_tum.txt").size(), 6u);
+  EXPECT_EQ(lines_of(out / "runs" / "run_0000.csv").size(), 7u);  // comment, header, 5 rows
+  const nlohmann::json j = summary(out);
+  EXPECT_EQ(j["replay"]["rows"].get<int>(), 5);
+  EXPECT_EQ(j["replay"]["skipped"].get<int>(), 0);
+  EXPECT_TRUE(j["replay"]["stopped_at"].is_null());
+  EXPECT_TRUE(j.contains("position_error_m")) << j.dump(1);  // the sim's error summary
+}
+
+TEST(PrenavReplayApp, BadArgumentsAndBadConfigExitTwoWithOneMessage) {
+  const fs::path d = dataset("args");
+  Result r = run("--config " + kScenario);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("dataset"), std::string::npos) << r.output;
+  r = run(d.string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("--config"), std::string::npos) << r.output;
+  r = run(d.string() + " --config " + kScenario + " --speed -1");
+  EXPECT_EQ(r.status, 2) << r.output;
+  r = run((kWork / "no_such_dataset").string() + " --config " + kScenario);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("no such dataset folder"), std::string::npos) << r.output;
+  // A config with a typo: file:line: key, and a suggestion.
+  const fs::path bad = kWork / "bad_replay.yaml";
+  std::ofstream(bad) << "replay:\n  bad_inptu: skip\nfilter:\n  imu_preset: h764g\n";
+  r = run(d.string() + " --config " + bad.string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("bad_replay.yaml:2"), std::string::npos) << r.output;
+}
+
+TEST(PrenavReplayApp, BadDataFailsWithFileAndLineKeepingEarlierResultsOrIsSkipped) {
+  const fs::path d = dataset("bad");
+  std::vector<std::string> lines = lines_of(d / "imu0/data.csv");
+  lines[120] = lines[120].substr(0, lines[120].find(',')) + ",inf,0,0,0,0,-9.8";  // line 121
+  {
+    std::ofstream f(d / "imu0/data.csv");
+    for (const std::string& l : lines) f << l << "\n";
+  }
+  const fs::path out = kWork / "bad_out";
+  fs::remove_all(out);
+  Result r = run(d.string() + " --config " + kScenario + " --out " + out.string() + " --no-plots");
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("imu0/data.csv:121: "), std::string::npos) << r.output;
+  // The epochs before it (t0, 0.5 s, 1.0 s) were replayed and written.
+  EXPECT_EQ(lines_of(out / "estimate_tum.txt").size(), 4u);
+  EXPECT_EQ(lines_of(out / "runs" / "run_0000.csv").size(), 5u);
+  EXPECT_FALSE(summary(out)["replay"]["stopped_at"].is_null());
+
+  fs::remove_all(out);
+  r = run(d.string() + " --config " + kScenario + " --out " + out.string() +
+          " --no-plots --bad-input skip");
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("skipped: " + (d / "imu0/data.csv").string() + ":121: "),
+            std::string::npos)
+      << r.output;
+  const nlohmann::json j = summary(out);
+  EXPECT_EQ(j["replay"]["rows"].get<int>(), 5);
+  EXPECT_EQ(j["replay"]["skipped"].get<int>(), 2);  // the Inf sample and the gap it leaves
+  EXPECT_EQ(j["replay"]["skipped_by_kind"]["non_finite"].get<int>(), 1);
+}
+
+// The per-step CSV of a run folder: the rows' numbers and statuses.
+struct Csv {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+};
+Csv read_csv(const fs::path& p) {
+  Csv c;
+  for (const std::string& l : lines_of(p)) {
+    if (l.empty() || l[0] == '#') continue;
+    std::vector<std::string> f;
+    std::stringstream in(l);
+    for (std::string x; std::getline(in, x, ',');) f.push_back(x);
+    (c.header.empty() ? c.header : c.rows.emplace_back()) = f;
+  }
+  return c;
+}
+
+TEST(PrenavReplayApp, SimWriteDatasetThenReplayReproducesTheSimulatedRun) {
+  // A 3 s, one-run copy of the default image scenario.
+  std::ifstream in(kScenario);
+  std::string t(std::istreambuf_iterator<char>(in), {});
+  for (const auto& [a, b] :
+       {std::pair<std::string, std::string>{"duration_s: 60", "duration_s: 3"},
+        {"runs: 30", "runs: 1"},
+        {"../../assets/kc135r.yaml", std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml"}}) {
+    const auto p = t.find(a);
+    ASSERT_NE(p, std::string::npos) << a;
+    t.replace(p, a.size(), b);
+  }
+  fs::create_directories(kWork);
+  const fs::path scenario = kWork / "short_image.yaml";
+  std::ofstream(scenario) << t;
+  const fs::path data = kWork / "sim_dataset", sim_out = kWork / "sim_out",
+                 rep_out = kWork / "rep_out";
+  for (const fs::path& p : {data, sim_out, rep_out}) fs::remove_all(p);
+  const std::string sim = (fs::path(PRENAV_BINARY_DIR) / "apps" / "prenav_sim").string();
+  const int raw = std::system((sim + " " + scenario.string() + " --write-dataset " + data.string() +
+                               " --out " + sim_out.string() + " --no-plots > " +
+                               (kWork / "sim_output.txt").string() + " 2>&1")
+                                  .c_str());
+  ASSERT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) == 0) << lines_of(kWork / "sim_output.txt").back();
+  const Result r = run(data.string() + " --config " + scenario.string() + " --out " +
+                       rep_out.string() + " --no-plots");
+  ASSERT_EQ(r.status, 0) << r.output;
+
+  const Csv a = read_csv(sim_out / "runs" / "run_0000.csv");
+  const Csv b = read_csv(rep_out / "runs" / "run_0000.csv");
+  ASSERT_EQ(a.header, b.header);
+  ASSERT_EQ(a.rows.size(), 4u);  // t0 and three 1 Hz image epochs
+  ASSERT_EQ(b.rows.size(), a.rows.size());
+  int compared = 0;
+  for (std::size_t k = 0; k < a.rows.size(); ++k) {
+    for (std::size_t c = 0; c < a.header.size(); ++c) {
+      const std::string& h = a.header[c];
+      // Measured wall times differ; the status of a frame is the same, the fault column is the
+      // sim's alone.
+      if (h == "latency_ms" || h == "fault") continue;
+      if (h == "status") {
+        EXPECT_EQ(a.rows[k][c], b.rows[k][c]) << "row " << k;
+        continue;
+      }
+      const double x = std::stod(a.rows[k][c]), y = std::stod(b.rows[k][c]);
+      if (std::isnan(x)) {
+        EXPECT_TRUE(std::isnan(y)) << h << " row " << k;
+        continue;
+      }
+      // Issue 7: within 1e-9 relative (1e-12 floor for values that are zero to rounding; the
+      // truth goes through quaternions in the files, exact to ~1e-15 relative).
+      EXPECT_LE(std::abs(x - y), 1e-9 * std::max(std::abs(x), std::abs(y)) + 1e-12)
+          << h << " row " << k << ": " << x << " vs " << y;
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 100);
+  // Every frame was measured and applied, in both.
+  for (std::size_t k = 1; k < a.rows.size(); ++k) EXPECT_EQ(a.rows[k][a.header.size() - 2], "ok");
+}
+
+}  // namespace
