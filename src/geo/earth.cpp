@@ -110,8 +110,9 @@ Vec3 gravity_e(const Vec3& p_eb_e) {
       (GM_m3_per_s2 / (u2 + E2) +
        om2 * a_m * a_m * E / (u2 + E2) * (q_prime / q0) * (0.5 * sb * sb - 1.0 / 6.0) -
        om2 * u * cb * cb);
-  // H&M's leading minus sign: TR8350.2 prints it without, which makes the field curl (the
-  // gravity-gradient test catches that: g must be the gradient of a potential).
+  // The leading minus sign matters: without it the field has a curl, which the gravity-
+  // gradient test catches (g must be the gradient of a potential, so its Jacobian is
+  // symmetric).
   const double gamma_beta =
       -1.0 / w * (-om2 * a_m * a_m / sqrt_u2E2 * (q / q0) + om2 * sqrt_u2E2) * sb * cb;
   const double cl = std::cos(lambda);
