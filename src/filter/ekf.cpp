@@ -72,22 +72,38 @@ void RelativeNavFilter::propagate_covariance() {
   C_e_n_ = C_e_n_at(x_.wing.p_eb_e);
 }
 
+namespace {
+
+// The innovation z [-] h(x), S = H P H^T + R and, where S is positive definite, the NIS; returns
+// S's Cholesky factor. update() and evaluate() share it, so the gate sees bit for bit the NIS
+// that update() computes.
+Eigen::LLT<Mat6> innovate(const Mat6x24& Hx, const Mat24& P, const geo::RelativePose& predicted,
+                          const geo::RelativePoseMeasurement& z, Mat6x24& HP,
+                          UpdateResult& result) {
+  result.innovation = z.pose.boxminus(predicted);
+  HP.noalias() = Hx * P;
+  result.S.noalias() = HP * Hx.transpose();
+  result.S += z.R;
+  result.S = 0.5 * (result.S + result.S.transpose()).eval();
+  Eigen::LLT<Mat6> llt(result.S);
+  if (llt.info() == Eigen::Success) {
+    result.nis = result.innovation.dot(llt.solve(result.innovation));
+  }
+  return llt;
+}
+
+}  // namespace
+
 UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
   propagate_covariance();
   UpdateResult result;
   const Mat6x24 Hx = measurement_jacobian(x_, config_.camera);
-  result.innovation = z.pose.boxminus(predicted_measurement());
   Mat6x24 HP;
-  HP.noalias() = Hx * P_;
-  result.S.noalias() = HP * Hx.transpose();
-  result.S += z.R;
-  result.S = 0.5 * (result.S + result.S.transpose()).eval();
-  const Eigen::LLT<Mat6> llt(result.S);
+  const Eigen::LLT<Mat6> llt = innovate(Hx, P_, predicted_measurement(), z, HP, result);
   if (llt.info() != Eigen::Success) return result;
 
   // K = P H^T S^-1 = (S^-1 H P)^T (2.18).
   const Mat24x6 K = llt.solve(HP).transpose();
-  result.nis = result.innovation.dot(llt.solve(result.innovation));
   const Vec24 dx = K * result.innovation;
 
   // Joseph form: P+ = (I - K H) P (I - K H)^T + K R K^T, symmetric and PSD by construction.
@@ -114,18 +130,8 @@ UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
 UpdateResult RelativeNavFilter::evaluate(const geo::RelativePoseMeasurement& z) {
   propagate_covariance();
   UpdateResult result;
-  const Mat6x24 Hx = measurement_jacobian(x_, config_.camera);
-  result.innovation = z.pose.boxminus(predicted_measurement());
-  // The same operations as update(), so the gate sees bit for bit the NIS update() will.
   Mat6x24 HP;
-  HP.noalias() = Hx * P_;
-  result.S.noalias() = HP * Hx.transpose();
-  result.S += z.R;
-  result.S = 0.5 * (result.S + result.S.transpose()).eval();
-  const Eigen::LLT<Mat6> llt(result.S);
-  if (llt.info() == Eigen::Success) {
-    result.nis = result.innovation.dot(llt.solve(result.innovation));
-  }
+  innovate(measurement_jacobian(x_, config_.camera), P_, predicted_measurement(), z, HP, result);
   return result;
 }
 
