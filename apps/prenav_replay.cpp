@@ -20,6 +20,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
 
+#include "cli.hpp"
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -37,7 +38,7 @@ using nlohmann::json;
 
 namespace {
 
-constexpr int kBadInput = 2;
+using prenav::apps::kBadInput;
 
 std::vector<std::string> config_dirs() {
   std::vector<std::string> dirs;
@@ -143,15 +144,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"fail", "skip"}));
   app.add_flag("--no-plots", no_plots, "skip the PNG plots");
   app.add_option("--plot-script", plot_script, "the matplotlib script that draws the plots");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return kBadInput;
+  if (const auto status = prenav::apps::parse_arguments(app, argc, argv)) {
+    return *status;
   }
 
   prenav::sim::ReplayConfig config;

@@ -24,6 +24,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
 
+#include "cli.hpp"
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -39,7 +40,7 @@ using nlohmann::json;
 
 namespace {
 
-constexpr int kBadInput = 2;
+using prenav::apps::kBadInput;
 
 // Set by SIGINT / SIGTERM (a lock-free atomic is async-signal-safe); the ensemble stops
 // starting runs and abandons those in flight.
@@ -162,15 +163,8 @@ int main(int argc, char** argv) {
                  "record one run (the first selected) as an ASL/EuRoC dataset in this folder");
   app.add_flag("--no-plots", no_plots, "skip the PNG plots");
   app.add_option("--plot-script", plot_script, "the matplotlib script that draws the plots");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return kBadInput;
+  if (const auto status = prenav::apps::parse_arguments(app, argc, argv)) {
+    return *status;
   }
 
   // ---- merge ------------------------------------------------------------------------------

@@ -15,24 +15,7 @@ namespace {
 
 using testing::kDeg;
 
-struct Rig {
-  render::Mesh mesh;
-  std::unique_ptr<RendererPyramid> pyramid;
-};
-
-Rig& rig() {
-  static Rig* r = [] {
-    auto* rig = new Rig;
-    rig->mesh = render::load_model(std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
-    render::RendererConfig config;
-    config.camera = testing::test_camera();
-    config.near_m = 1.0;
-    config.far_m = 500.0;
-    rig->pyramid = std::make_unique<RendererPyramid>(config, rig->mesh, std::vector<int>{1, 2, 4});
-    return rig;
-  }();
-  return *r;
-}
+testing::TankerRig& rig() { return testing::tanker_rig(); }
 
 cv::Mat frame_at(const geo::RelativePose& truth) {
   return rig().pyramid->levels()[0]->render({truth})[0].clone();

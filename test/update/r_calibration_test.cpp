@@ -18,24 +18,7 @@ namespace {
 
 using testing::kDeg;
 
-struct Rig {
-  render::Mesh mesh;
-  std::unique_ptr<RendererPyramid> pyramid;
-};
-
-Rig& rig() {
-  static Rig* r = [] {
-    auto* rig = new Rig;
-    rig->mesh = render::load_model(std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
-    render::RendererConfig config;
-    config.camera = testing::test_camera();
-    config.near_m = 1.0;
-    config.far_m = 500.0;
-    rig->pyramid = std::make_unique<RendererPyramid>(config, rig->mesh, std::vector<int>{1, 2, 4});
-    return rig;
-  }();
-  return *r;
-}
+testing::TankerRig& rig() { return testing::tanker_rig(); }
 
 geo::Vec6 draw(std::mt19937_64& rng, double sigma_m, double sigma_deg) {
   std::normal_distribution<double> n(0.0, 1.0);

@@ -4,8 +4,13 @@
 #include <prenav/dynamics/formation.hpp>
 #include <prenav/geo/relative_pose.hpp>
 #include <prenav/render/camera.hpp>
+#include <prenav/render/model.hpp>
+#include <prenav/update/pose_renderer.hpp>
 
 #include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
 
 namespace prenav::update::testing {
 
@@ -58,6 +63,27 @@ inline geo::Vec6 test_offset() {
   geo::Vec6 d;
   d << 2.0, -2.0, 2.0, 2.0 * kDeg, -2.0 * kDeg, 2.0 * kDeg;
   return d;
+}
+
+/// The shipped tanker on the test camera, as a 1/2/4 renderer pyramid; made once per test
+/// process (an EGL context and the mesh upload are the slow part) and never torn down.
+struct TankerRig {
+  render::Mesh mesh;
+  std::unique_ptr<RendererPyramid> pyramid;
+};
+
+inline TankerRig& tanker_rig() {
+  static TankerRig* r = [] {
+    auto* rig = new TankerRig;
+    rig->mesh = render::load_model(std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
+    render::RendererConfig config;
+    config.camera = test_camera();
+    config.near_m = 1.0;
+    config.far_m = 500.0;
+    rig->pyramid = std::make_unique<RendererPyramid>(config, rig->mesh, std::vector<int>{1, 2, 4});
+    return rig;
+  }();
+  return *r;
 }
 
 }  // namespace prenav::update::testing
