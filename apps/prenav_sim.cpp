@@ -115,10 +115,12 @@ void print_summary(const json& s) {
   if (s.contains("integrity")) {
     const json& i = s["integrity"];
     fmt::print(
-        "  updates: accepted {}, gated {}, no target {}, search failed {}, dropout {}; "
-        "divergent runs {}\n",
-        i["accepted"].get<int>(), i["gated"].get<int>(), i["no_target"].get<int>(),
-        i["search_failed"].get<int>(), i["dropout"].get<int>(), i["divergent_runs"].get<int>());
+        "  updates: accepted {}, gated {} (NIS {}, occlusion {}, repeated frame {}), no target {}, "
+        "search failed {}, dropout {}; divergent runs {}\n",
+        i["accepted"].get<int>(), i["gated"].get<int>(), i["gated_by"]["nis"].get<int>(),
+        i["gated_by"]["occlusion"].get<int>(), i["gated_by"]["repeated_frame"].get<int>(),
+        i["no_target"].get<int>(), i["search_failed"].get<int>(), i["dropout"].get<int>(),
+        i["divergent_runs"].get<int>());
     if (i["corrupted_frames"].get<int>() > 0) {
       fmt::print("  corrupted frames {}, accepted {} ({:.1f}% rejected)\n",
                  i["corrupted_frames"].get<int>(), i["corrupted_accepted"].get<int>(),

@@ -220,6 +220,7 @@ int main(int argc, char** argv) {
     if (!config_path.empty()) {
       const auto root = prenav::io::ConfigNode::load_file(config_path);
       ucfg = prenav::update::UpdateConfig::from_config(root.child("update"));
+      root.finish();  // an update file: any other top-level key is a mistake
     }
     fs::create_directories(out_dir);
 

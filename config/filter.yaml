@@ -1,8 +1,12 @@
 # Relative-navigation EKF defaults (prenav::filter::FilterConfig). Units are in the key names;
-# degrees are converted to radians when the file is read. Every key is required.
+# degrees are converted to radians when the file is read. Every key is required unless
+# marked optional.
 filter:
   # Covariance propagation (Van Loan) rate; the INS mechanizes at the IMU rate.
   filter_rate_hz: 10
+  # Relinearisations of each relative-pose update (iterated EKF); 1 is the plain EKF.
+  # Optional (default 5).
+  update_iterations: 5
   # Wing IMU error model (3.1)-(3.4): a preset name (config/imu/<name>.yaml) or a path.
   imu_preset: hg1700
   # Camera (2.42)-(2.43): centre in the wing body frame, and the roll/pitch/yaw of its

@@ -12,6 +12,11 @@ update:
   min_correlation: 0.3            # the best render must correlate with the frame this well
   model_scale_sigma: 0.0          # model uncertainty in R: scale (fraction), see image_update.hpp
   model_attitude_sigma_deg: 0.0   # ... and the tilt that shape differences cause
+  occlusion:                      # refuse a result that leaves part of the frame unexplained
+    enabled: true                 #   (vision/occlusion.hpp: glare, the boom across the view)
+    residual_level: 30            # 8-bit levels off the photometric fit: unexplained pixel
+    min_width_px: 5               # narrower regions are edge errors (morphological opening)
+    max_fraction: 0.05            # unexplained area / rendered silhouette area
   r_floor:                        # added to R: what the model can represent (calibrated)
     sigma_position_m: [0.001, 0.001, 0.002]
     sigma_attitude_deg: [0.002, 0.002, 0.002]

@@ -1,6 +1,10 @@
 #!/usr/bin/env bash
 # Installs every build, test and plotting dependency of prenav from Debian 12 packages.
 # Idempotent; must run as root (or through sudo). Nothing is downloaded outside apt.
+#
+#   scripts/install-deps.sh              the build, the tests, the plots
+#   scripts/install-deps.sh --robustness also clang and libFuzzer, for scripts/ci-robustness.sh
+#                                        (the sanitizer build and the fuzz targets)
 set -euo pipefail
 
 packages=(
@@ -18,6 +22,12 @@ packages=(
   nlohmann-json3-dev
   python3 python3-numpy python3-matplotlib
 )
+for arg in "$@"; do
+  case "$arg" in
+    --robustness) packages+=(clang-14 libclang-rt-14-dev) ;;
+    *) echo "install-deps.sh: unknown argument '$arg' (expected --robustness)" >&2; exit 2 ;;
+  esac
+done
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi

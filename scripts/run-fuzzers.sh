@@ -1,31 +1,32 @@
 #!/usr/bin/env bash
-# Build the libFuzzer targets (clang, ASan + UBSan) and run each for a bounded time.
+# Run each libFuzzer target (clang, ASan + UBSan) for a bounded time.
 #
-#   scripts/run-fuzzers.sh [SECONDS_PER_TARGET] [BUILD_DIR]     (defaults: 60, build-fuzz)
+#   scripts/run-fuzzers.sh [SECONDS_PER_TARGET] [BUILD_DIR]     (defaults: 60, build-san)
 #
-# Each target starts from its committed seed corpus test/fuzz/corpus/<name>/ (read only; new
-# inputs go to BUILD_DIR/fuzz-corpus/<name>/) and stops after SECONDS. A crash, a sanitizer
-# report, a timeout (> 10 s on one input) or an out-of-memory (> 2 GB) fails the script; the
-# reproducer is left in BUILD_DIR/fuzz-artifacts/. Reproduce with BUILD_DIR/test/fuzz/fuzz_<name>
-# <file>. The executions and coverage of each run are printed at the end.
+# BUILD_DIR is configured with PRENAV_FUZZ=ON (scripts/run-sanitizers.sh makes it) unless it
+# already is; only the fuzz targets are built here. Each target starts from its committed
+# seed corpus test/fuzz/corpus/<name>/ (read only; new inputs go to BUILD_DIR/fuzz-corpus/
+# <name>/) and stops after SECONDS. A crash, a sanitizer report, a timeout (> 10 s on one
+# input) or an out-of-memory (> 2 GB) fails the script; the reproducer is left in
+# BUILD_DIR/fuzz-artifacts/. Reproduce with BUILD_DIR/test/fuzz/fuzz_<name> <file>. The
+# executions of each run are printed at the end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
-build_dir=${2:-build-fuzz}
+build_dir=${2:-build-san}
 jobs=${PRENAV_JOBS:-2}
-cxx=${CXX_FUZZ:-clang++}
-cc=${CC_FUZZ:-clang}
 
-cmake -S . -B "$build_dir" -G Ninja \
-  -DCMAKE_C_COMPILER="$cc" -DCMAKE_CXX_COMPILER="$cxx" \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" \
-  -DPRENAV_FUZZ=ON -DPRENAV_BUILD_TESTS=OFF -DPRENAV_BUILD_APPS=OFF \
-  -DPRENAV_BUILD_BENCHMARKS=OFF -DPRENAV_WERROR=OFF
+if ! grep -qs '^PRENAV_FUZZ:BOOL=ON' "$build_dir/CMakeCache.txt"; then
+  cmake -S . -B "$build_dir" -G Ninja \
+    -DCMAKE_C_COMPILER="${CC_SAN:-clang-14}" -DCMAKE_CXX_COMPILER="${CXX_SAN:-clang++-14}" \
+    -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" \
+    -DPRENAV_FUZZ=ON -DPRENAV_BUILD_TESTS=OFF -DPRENAV_BUILD_APPS=OFF \
+    -DPRENAV_BUILD_BENCHMARKS=OFF -DPRENAV_WERROR=OFF
+fi
 targets=()
 for src in test/fuzz/*_fuzz.cpp; do
-  name=$(basename "$src" _fuzz.cpp)
-  targets+=("$name")
+  targets+=("$(basename "$src" _fuzz.cpp)")
 done
 cmake --build "$build_dir" -j"$jobs" --target "${targets[@]/#/fuzz_}"
 
@@ -46,6 +47,6 @@ for name in "${targets[@]}"; do
     tail -n 60 "$log" >&2
     status=1
   fi
-  grep -E "^(Done|stat::number_of_executed_units|stat::peak_rss_mb|#[0-9]+ *DONE)" "$log" || true
+  grep -E "^(Done|stat::number_of_executed_units|stat::peak_rss_mb)" "$log" || true
 done
 exit $status

@@ -63,6 +63,8 @@ sensor:
       search: gauss_newton
       model_scale_sigma: 0.1          # the FlightGear airframe is ~10% larger than kc135r
       model_attitude_sigma_deg: 1.5   # its tail and nacelles tilt the best fit (measured ~1 deg)
+      occlusion:            # off: the check cannot tell an unmodelled airframe from an
+        enabled: false      # occluder (with it on, 495 of 590 frames were refused as occluded)
       metric:
         metric: ssd
         blur_sigma_px: 1.0

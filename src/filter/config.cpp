@@ -51,6 +51,9 @@ IntegrityConfig load_integrity_config(const io::ConfigNode& node) {
     node.fail("max_inflation", fmt::format("must be >= reacquire_inflation ({}), got {}",
                                            c.reacquire_inflation, c.max_inflation));
   }
+  if (node.has("repeated_frame_window_s")) {
+    c.repeated_frame_window_s = node.get_in_range("repeated_frame_window_s", 0.0, 3600.0);
+  }
   node.finish();
   return c;
 }
@@ -59,6 +62,9 @@ FilterConfig load_filter_config(const io::ConfigNode& node,
                                 const std::vector<std::string>& config_dirs) {
   FilterConfig c;
   c.filter_rate_hz = node.get_in_range("filter_rate_hz", 1e-3, 1000.0);
+  if (node.has("update_iterations")) {
+    c.update_iterations = node.get_int_in_range("update_iterations", 1, 50);
+  }
   std::string preset;
   try {
     preset = ins::find_imu_preset(node.get_string("imu_preset"), config_dirs);
@@ -119,13 +125,8 @@ FilterConfig load_filter_config(const io::ConfigNode& node,
   u.heading_rad = init.get_in_range("heading_deg", 1e-9, 180.0) * kRadPerDeg;
   init.finish();
 
-  if (node.has("integrity")) {
-    c.integrity = load_integrity_config(node.child("integrity"));
-  } else {
-    // Absent: the defaults. Asking for it still registers the key, so finish() suggests it
-    // for a misspelling ("integrty").
-    (void)node.get_string_or("integrity", "");
-  }
+  // Absent: the defaults (has() still lets finish() suggest it for "integrty").
+  if (node.has("integrity")) c.integrity = load_integrity_config(node.child("integrity"));
 
   node.finish();
   return c;

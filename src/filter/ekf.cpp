@@ -97,16 +97,47 @@ Eigen::LLT<Mat6> innovate(const Mat6x24& Hx, const Mat24& P, const geo::Relative
 UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
   propagate_covariance();
   UpdateResult result;
-  const Mat6x24 Hx = measurement_jacobian(x_, config_.camera);
+  // Iterated EKF (Gauss-Newton on the MAP cost, Bell & Cathey 1993) where the update is
+  // nonlinear: after a step dx_{i+1} = K_i (z [-] h(x_i) + H_i dx_i) (x_i = x- [+] dx_i), the
+  // residual at the new estimate is compared with the one the linearisation promised; while
+  // they differ by more than 0.1 measurement sigma (Mahalanobis in R), h is relinearised
+  // there and the step solved again. A measurement far from the prediction (acquisition:
+  // metres and degrees) is so not applied through the prior's linearisation alone - that
+  // leaves a second-order error that the collapsed P calls many sigmas. A tracking update
+  // passes the test at once: it is the EKF update (2.18). result's innovation, S and NIS are
+  // the prior's (the gate's, evaluate()).
+  const NominalState x_prior = x_;
+  Vec24 dx = Vec24::Zero();
+  Mat6x24 Hx = measurement_jacobian(x_prior, config_.camera);
   Mat6x24 HP;
-  const Eigen::LLT<Mat6> llt = innovate(Hx, P_, predicted_measurement(), z, HP, result);
+  Eigen::LLT<Mat6> llt = innovate(Hx, P_, predicted_measurement(), z, HP, result);
   if (llt.info() != Eigen::Success) return result;
+  Mat24x6 K = llt.solve(HP).transpose();  // K = P H^T S^-1 = (S^-1 H P)^T (2.18)
+  Vec6 r = result.innovation;             // z [-] h(x_i)
+  Vec24 dx_next = K * r;
+  const Eigen::LLT<Mat6> R_llt(z.R);
+  for (int it = 1; it < config_.update_iterations && R_llt.info() == Eigen::Success; ++it) {
+    const NominalState x_next = boxplus(x_prior, dx_next);
+    const Vec6 r_next = z.pose.boxminus(relative_pose(x_next.wing, x_next.lead, config_.camera));
+    const Vec6 nonlinear = r_next - (r - Hx * (dx_next - dx));
+    if (nonlinear.dot(R_llt.solve(nonlinear)) < 0.01) break;  // linear to 0.1 sigma
+    dx = dx_next;
+    r = r_next;
+    Hx = measurement_jacobian(x_next, config_.camera);
+    HP.noalias() = Hx * P_;
+    Mat6 S;
+    S.noalias() = HP * Hx.transpose();
+    S += z.R;
+    S = 0.5 * (S + S.transpose()).eval();
+    llt.compute(S);
+    if (llt.info() != Eigen::Success) break;  // keep the last good step
+    K = llt.solve(HP).transpose();
+    dx_next = K * (r + Hx * dx);
+  }
+  dx = dx_next;
 
-  // K = P H^T S^-1 = (S^-1 H P)^T (2.18).
-  const Mat24x6 K = llt.solve(HP).transpose();
-  const Vec24 dx = K * result.innovation;
-
-  // Joseph form: P+ = (I - K H) P (I - K H)^T + K R K^T, symmetric and PSD by construction.
+  // Joseph form with the last linearisation: P+ = (I - K H) P (I - K H)^T + K R K^T,
+  // symmetric and PSD by construction.
   Mat24 IKH = -K * Hx;
   IKH.diagonal().array() += 1.0;
   Mat24 tmp;
@@ -120,7 +151,7 @@ UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
   // Feedback and reset: the estimated error goes into the nominal and the error state's mean
   // returns to zero. The reset's Jacobian is I to first order (for psi it is
   // I - [dpsi x] / 2, a correction of the order of the update squared), so P is kept.
-  x_ = boxplus(x_, dx);
+  x_ = boxplus(x_prior, dx);
   ins_.set_state(x_.wing);
   C_e_n_ = C_e_n_at(x_.wing.p_eb_e);
   result.applied = true;

@@ -54,13 +54,15 @@ ConfigNode::ConfigNode(std::string file, std::string path, const YAML::Node& nod
     : file_(std::move(file)),
       path_(std::move(path)),
       node_(std::make_unique<YAML::Node>(node)),
-      used_(std::make_shared<std::set<std::string>>()) {}
+      used_(std::make_shared<std::set<std::string>>()),
+      known_(std::make_shared<std::set<std::string>>()) {}
 
 ConfigNode::ConfigNode(const ConfigNode& other)
     : file_(other.file_),
       path_(other.path_),
       node_(std::make_unique<YAML::Node>(*other.node_)),
-      used_(other.used_) {}
+      used_(other.used_),
+      known_(other.known_) {}
 
 ConfigNode& ConfigNode::operator=(const ConfigNode& other) {
   if (this != &other) {
@@ -68,6 +70,7 @@ ConfigNode& ConfigNode::operator=(const ConfigNode& other) {
     path_ = other.path_;
     node_ = std::make_unique<YAML::Node>(*other.node_);
     used_ = other.used_;
+    known_ = other.known_;
   }
   return *this;
 }
@@ -119,6 +122,8 @@ int ConfigNode::line_of(const std::string& key) const {
 }
 
 bool ConfigNode::has(const std::string& key) const {
+  // A key a reader asks about is a valid name: finish() may suggest it for a misspelling.
+  known_->insert(key);
   for (const auto& kv : *node_) {
     if (kv.first.IsScalar() && kv.first.as<std::string>() == key) {
       return true;
@@ -237,6 +242,14 @@ double ConfigNode::get_in_range(const std::string& key, double lo, double hi) co
   return x;
 }
 
+int ConfigNode::get_int_in_range(const std::string& key, int lo, int hi) const {
+  const int x = get_int(key);
+  if (x < lo || x > hi) {
+    fail(key, fmt::format("must be an integer in [{}, {}], got {}", lo, hi, x));
+  }
+  return x;
+}
+
 std::string ConfigNode::get_choice(const std::string& key,
                                    const std::vector<std::string>& choices) const {
   const std::string s = get_string(key);
@@ -282,11 +295,13 @@ void ConfigNode::finish() const {
     }
     std::string best;
     int best_d = 1 << 30;
-    for (const std::string& u : *used_) {
-      const int d = edit_distance(k, u);
-      if (d < best_d) {
-        best_d = d;
-        best = u;
+    for (const auto* names : {used_.get(), known_.get()}) {
+      for (const std::string& u : *names) {
+        const int d = edit_distance(k, u);
+        if (d < best_d) {
+          best_d = d;
+          best = u;
+        }
       }
     }
     std::string msg = "unknown key";

@@ -8,8 +8,10 @@
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/render/model.hpp>
 #include <prenav/sim/monte_carlo.hpp>
+#include <prenav/update/health.hpp>
 #include <prenav/update/image_update.hpp>
 #include <prenav/update/pose_renderer.hpp>
+#include <prenav/vision/frame_history.hpp>
 
 #include <Eigen/Cholesky>
 #include <opencv2/imgproc.hpp>
@@ -17,6 +19,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <exception>
 #include <limits>
 #include <mutex>
@@ -185,18 +188,6 @@ std::unique_ptr<SensorRig> MonteCarlo::make_rig() const {
 
 namespace {
 
-// The integrity monitor's view of an image update that produced no measurement.
-filter::UpdateHealth health_of(update::UpdateStatus s) {
-  switch (s) {
-    case update::UpdateStatus::kInvalidFrame:
-    case update::UpdateStatus::kNoTarget:
-    case update::UpdateStatus::kAllTilesEmpty:
-      return filter::UpdateHealth::kNoTarget;
-    default:
-      return filter::UpdateHealth::kSearchFailed;
-  }
-}
-
 // A run abandoned because the ensemble was interrupted (never escapes run_all).
 struct Interrupted {};
 
@@ -254,6 +245,11 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
   std::mt19937_64 fault_rng(stream_seed(out.run_seed, kFaultStream));
   const FaultConfig& faults = s.faults;
   filter::IntegrityMonitor monitor(s.filter.integrity);
+  vision::FrameHistory frames(s.filter.integrity.repeated_frame_window_s);
+  // The frames delivered in the last stale_age_s (+ a frame period): a stale frame is a stuck
+  // buffer delivering one of them again.
+  std::deque<std::pair<double, cv::Mat>> delivered;
+  const double keep_s = faults.stale_age_s + 2.0 / s.sensor_rate_hz;
   ins::ImuSample held;  // the last good IMU sample (an IMU dropout holds its rates)
   bool have_held = false;
 
@@ -323,11 +319,25 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
         const geo::RelativePose predicted = ekf.predicted_measurement();
         // Re-acquiring after K rejections: the search's perturbations widen.
         const geo::Mat6 prior = ekf.measurement_covariance_prior() * monitor.prior_inflation();
-        cv::Mat frame = rig->render_truth(truth_pose.boxplus(draw6(ic.jitter.sigma)));
-        if (ic.blur_sigma_px > 0.0) {
+        const geo::Vec6 jitter = draw6(ic.jitter.sigma);
+        cv::Mat frame;
+        // A stale frame: the frame delivered age_s earlier, again, bit for bit (a stuck
+        // buffer); without one (the start of a run, after a dropout) the view of then.
+        if (fault == FrameFault::kStale && faults.stale_probability > 0.0) {
+          const double t_then = t_s - faults.stale_age_s;
+          for (auto it = delivered.rbegin(); it != delivered.rend(); ++it) {
+            if (it->first <= t_then + 1e-9) {
+              frame = it->second.clone();
+              break;
+            }
+          }
+        }
+        const bool redelivered = !frame.empty();
+        if (!redelivered) frame = rig->render_truth(truth_pose.boxplus(jitter));
+        if (!redelivered && ic.blur_sigma_px > 0.0) {
           cv::GaussianBlur(frame, frame, cv::Size(), ic.blur_sigma_px, ic.blur_sigma_px);
         }
-        if (ic.noise_sigma > 0.0) {
+        if (!redelivered && ic.noise_sigma > 0.0) {
           cv::Mat f;
           frame.convertTo(f, CV_32F);
           cv::Mat noise(f.size(), CV_32F);
@@ -339,19 +349,29 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
         if (fault == FrameFault::kBlank) blank_frame(frame, faults.blank_level);
         if (fault == FrameFault::kOccluded) occlude(frame, faults, fault_rng);
         if (dataset != nullptr) dataset->write_image(t_s, frame);  // the frame searched below
+        if (faults.stale_probability > 0.0) {
+          delivered.emplace_back(t_s, frame.clone());
+          while (delivered.front().first < t_s - keep_s) delivered.pop_front();
+        }
         const auto measure_start = std::chrono::steady_clock::now();
-        update::UpdateResult r = rig->updater().update(predicted, prior, frame, t_s);
+        if (frames.repeated(frame, t_s)) {
+          // Nothing new to measure: refused before the search (vision/frame_history.hpp).
+          row.status = "repeated_frame";
+          monitor.record(filter::UpdateHealth::kGated);
+        } else {
+          update::UpdateResult r = rig->updater().update(predicted, prior, frame, t_s);
+          row.status = update::status_name(r.status);
+          if (r.ok()) {
+            z = r.measurement;
+            if (ic.jitter.add_to_R) z.R.diagonal() += ic.jitter.sigma.cwiseAbs2();
+            have = true;
+          } else {
+            monitor.record(update::health_of(r.status));
+          }
+        }
         row.latency_ms = std::chrono::duration<double, std::milli>(
                              std::chrono::steady_clock::now() - measure_start)
                              .count();
-        row.status = update::status_name(r.status);
-        if (r.ok()) {
-          z = r.measurement;
-          if (ic.jitter.add_to_R) z.R.diagonal() += ic.jitter.sigma.cwiseAbs2();
-          have = true;
-        } else {
-          monitor.record(health_of(r.status));
-        }
       }
       if (have) {
         // The NIS gate (filter/health.hpp) decides; a refused measurement changes nothing.

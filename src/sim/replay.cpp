@@ -4,7 +4,9 @@
 #include <prenav/render/model.hpp>
 #include <prenav/sim/replay.hpp>
 #include <prenav/sim/scenario.hpp>
+#include <prenav/update/health.hpp>
 #include <prenav/update/pose_renderer.hpp>
+#include <prenav/vision/frame_history.hpp>
 
 #include <Eigen/Cholesky>
 #include <fmt/core.h>
@@ -74,19 +76,6 @@ RunSample make_row(const filter::RelativeNavSolution& est, const filter::Relativ
   const Eigen::LDLT<geo::Mat6> ldlt(est.cov_W);
   row.nees = err.dot(ldlt.solve(err));
   return row;
-}
-
-// The integrity monitor's view of an image update that produced no measurement (as the
-// simulator, monte_carlo.cpp).
-filter::UpdateHealth health_of(update::UpdateStatus s) {
-  switch (s) {
-    case update::UpdateStatus::kInvalidFrame:
-    case update::UpdateStatus::kNoTarget:
-    case update::UpdateStatus::kAllTilesEmpty:
-      return filter::UpdateHealth::kNoTarget;
-    default:
-      return filter::UpdateHealth::kSearchFailed;
-  }
 }
 
 struct Job {
@@ -174,7 +163,9 @@ class MeasureWorker {
 
 // What happened after the oldest pending image's capture, to re-propagate through.
 struct Event {
-  enum Kind { kImu, kEpoch, kImage } kind = kImu;
+  // kRepeated: a frame refused as a repeat (vision/frame_history.hpp), a rejection the
+  // monitor must count again when the buffer is re-applied.
+  enum Kind { kImu, kEpoch, kImage, kRepeated } kind = kImu;
   ins::ImuSample imu;
   int job = 0;  // kImage: the job; kEpoch: the row logged there
 };
@@ -329,6 +320,7 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
   // The simulator's measurement integrity policy (filter/health.hpp): NIS gate, widened prior
   // while re-acquiring.
   filter::IntegrityMonitor monitor(c.filter.integrity);
+  vision::FrameHistory frames(c.filter.integrity.repeated_frame_window_s);
 
   const std::string cam_csv = d.root + "/cam0/data.csv";
   const cv::Size frame_size =
@@ -365,7 +357,7 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
                          const update::UpdateResult& r, RunSample& s) {
     s.status = update::status_name(r.status);
     if (!r.ok()) {
-      m.record(health_of(r.status));
+      m.record(update::health_of(r.status));
       return;
     }
     geo::RelativePoseMeasurement z = r.measurement;
@@ -409,6 +401,9 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
           row = fresh;
           break;
         }
+        case Event::kRepeated:
+          m.record(filter::UpdateHealth::kGated);
+          break;
         case Event::kImage:
           if (next_job < 0) {
             next_job = e.job;
@@ -467,6 +462,11 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
         if (c.data.policy == io::BadInputPolicy::kFail) throw io::DatasetError(issue);
         out.skipped.push_back(issue);
         status = "bad_image";
+      } else if (frames.repeated(frame, io::to_s(t_ns))) {
+        // A stuck or replayed buffer: nothing new to measure (refused before the search).
+        status = "repeated_frame";
+        monitor.record(filter::UpdateHealth::kGated);
+        record(Event{Event::kRepeated, ins::ImuSample{}, 0});
       } else {
         const auto captured = Clock::now();
         const double t_s = io::to_s(t_ns);

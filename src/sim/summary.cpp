@@ -136,6 +136,9 @@ bool beyond(const RunSample& s, double n_sigma) {
 
 json integrity_block(const EnsembleInfo& info, const std::vector<RunResult>& runs) {
   int accepted = 0, gated = 0, no_target = 0, search_failed = 0, dropout = 0;
+  // Gated: refused by an integrity check - the NIS gate, the occlusion check of the image
+  // update, or the repeated-frame check before it.
+  int gated_nis = 0, gated_occluded = 0, gated_repeated = 0;
   std::map<std::string, std::array<int, 2>> by_fault;  // fault -> {frames, accepted}
   int corrupted = 0, corrupted_accepted = 0;
   json divergent = json::array();
@@ -148,6 +151,13 @@ json integrity_block(const EnsembleInfo& info, const std::vector<RunResult>& run
         ++accepted;
       } else if (st == "gated") {
         ++gated;
+        ++gated_nis;
+      } else if (st == "occluded") {
+        ++gated;
+        ++gated_occluded;
+      } else if (st == "repeated_frame") {
+        ++gated;
+        ++gated_repeated;
       } else if (st == "dropout") {
         ++dropout;
       } else if (st == "no_target" || st == "invalid_frame" || st == "all_tiles_empty") {
@@ -208,19 +218,22 @@ json integrity_block(const EnsembleInfo& info, const std::vector<RunResult>& run
       }
     }
   }
-  json j = {{"accepted", accepted},
-            {"gated", gated},
-            {"no_target", no_target},
-            {"search_failed", search_failed},
-            {"dropout", dropout},
-            {"faults", faults},
-            {"corrupted_frames", corrupted},
-            {"corrupted_accepted", corrupted_accepted},
-            {"corrupted_rejected_fraction",
-             corrupted ? static_cast<double>(corrupted - corrupted_accepted) / corrupted : kNaN},
-            {"divergence_rule", "an error component beyond 3 filter sigmas for more than 5 s"},
-            {"divergent_runs", divergent.size()},
-            {"divergent_run_indices", divergent}};
+  json j = {
+      {"accepted", accepted},
+      {"gated", gated},
+      {"gated_by",
+       {{"nis", gated_nis}, {"occlusion", gated_occluded}, {"repeated_frame", gated_repeated}}},
+      {"no_target", no_target},
+      {"search_failed", search_failed},
+      {"dropout", dropout},
+      {"faults", faults},
+      {"corrupted_frames", corrupted},
+      {"corrupted_accepted", corrupted_accepted},
+      {"corrupted_rejected_fraction",
+       corrupted ? static_cast<double>(corrupted - corrupted_accepted) / corrupted : kNaN},
+      {"divergence_rule", "an error component beyond 3 filter sigmas for more than 5 s"},
+      {"divergent_runs", divergent.size()},
+      {"divergent_run_indices", divergent}};
   j["image_dropout_end_s"] =
       std::isnan(info.image_dropout_end_s) ? json(nullptr) : json(info.image_dropout_end_s);
   j["image_dropout_recovery_s"] = recovery;

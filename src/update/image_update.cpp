@@ -189,6 +189,8 @@ const char* status_name(UpdateStatus status) {
       return "covariance_not_pd";
     case UpdateStatus::kUnobservable:
       return "unobservable";
+    case UpdateStatus::kOccluded:
+      return "occluded";
   }
   return "?";
 }
@@ -222,6 +224,9 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
     c.model_scale_sigma = node.get_in_range("model_scale_sigma", 0.0, 1.0);
   if (node.has("model_attitude_sigma_deg"))
     c.model_attitude_sigma = node.get_in_range("model_attitude_sigma_deg", 0.0, 90.0) * kDeg;
+  if (node.has("occlusion")) {
+    c.occlusion = vision::OcclusionConfig::from_config(node.child("occlusion"));
+  }
   if (node.has("r_floor")) {
     const io::ConfigNode f = node.child("r_floor");
     c.r_floor_sigma =
@@ -237,18 +242,18 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
         t.get_choice_or("fine_metric", names, vision::metric_name(th.coarse_metric)));
     if (t.has("fine_fraction")) th.fine_fraction = t.get_in_range("fine_fraction", 1e-3, 0.999);
     if (t.has("max_iterations"))
-      th.max_iterations = static_cast<int>(t.get_in_range("max_iterations", 1, 1e6));
+      th.max_iterations = t.get_int_in_range("max_iterations", 1, 1000000);
     th.r_fit = t.get_choice_or("r_fit", {"gaussian", "parabola"}, "gaussian") == "parabola"
                    ? ThesisSearchConfig::RFit::kParabola
                    : ThesisSearchConfig::RFit::kGaussian;
-    if (t.has("downscale")) th.downscale = static_cast<int>(t.get_in_range("downscale", 1, 16));
+    if (t.has("downscale")) th.downscale = t.get_int_in_range("downscale", 1, 16);
     t.finish();
   }
   if (node.has("gauss_newton")) {
     const io::ConfigNode g = node.child("gauss_newton");
     GaussNewtonConfig& gn = c.gauss_newton;
     if (g.has("levels")) {
-      const int levels = static_cast<int>(g.get_in_range("levels", 1, 5));
+      const int levels = g.get_int_in_range("levels", 1, 5);
       gn.downscales.clear();
       for (int l = levels - 1; l >= 0; --l) gn.downscales.push_back(1 << l);
       gn.max_iterations.assign(levels, 6);
@@ -272,6 +277,9 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
           g.get_vector("max_iterations", static_cast<int>(gn.downscales.size()));
       for (int l = 0; l < it.size(); ++l) {
         if (!(it(l) >= 1.0)) g.fail("max_iterations", "every level needs >= 1 iteration");
+        if (it(l) != std::floor(it(l)) || it(l) > 1e6) {
+          g.fail("max_iterations", "every level's count must be an integer <= 1000000");
+        }
         gn.max_iterations[l] = static_cast<int>(it(l));
       }
     }
@@ -284,7 +292,7 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
     if (g.has("min_residual_sigma"))
       gn.min_residual_sigma = g.get_nonnegative("min_residual_sigma");
     if (g.has("prealign_iterations"))
-      gn.prealign_iterations = static_cast<int>(g.get_in_range("prealign_iterations", 0, 100));
+      gn.prealign_iterations = g.get_int_in_range("prealign_iterations", 0, 100);
     if (g.has("prealign_retry_correlation"))
       gn.prealign_retry_correlation = g.get_in_range("prealign_retry_correlation", -1.0, 1.0);
     if (g.has("prealign_min_sigma_m"))
@@ -296,11 +304,11 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
     SigmaPointConfig& sp = c.sigma_point;
     if (s.has("kappa")) sp.kappa = s.get_in_range("kappa", -5.9, 100.0);
     if (s.has("max_iterations"))
-      sp.max_iterations = static_cast<int>(s.get_in_range("max_iterations", 1, 1e6));
+      sp.max_iterations = s.get_int_in_range("max_iterations", 1, 1000000);
     if (s.has("min_shrink")) sp.min_shrink = s.get_in_range("min_shrink", 0.01, 1.0);
     if (s.has("step_tolerance")) sp.step_tolerance = s.get_positive("step_tolerance");
     sp.fd_step = read_pose_vector(s, "fd_step_position_m", "fd_step_attitude_deg", sp.fd_step);
-    if (s.has("downscale")) sp.downscale = static_cast<int>(s.get_in_range("downscale", 1, 16));
+    if (s.has("downscale")) sp.downscale = s.get_int_in_range("downscale", 1, 16);
     s.finish();
   }
   node.finish();
@@ -541,6 +549,33 @@ RelativePose moment_prealign(const Context& ctx, PoseRenderer& renderer, UpdateR
   const Mat6 P_inv = ctx.P.inverse();
   const Vec6 h = 0.25 * ctx.P.diagonal().cwiseSqrt();
   Vec6 D = Vec6::Zero();  // accumulated step from the prediction
+  // A wide prior may predict the tanker outside the view (10 m at 30 m range is 18 deg, the
+  // camera's half field of view is 25 deg): no moments to compare, no Jacobian. Turn the
+  // prediction about the camera centre until its pivot (mid-airframe) lies on the ray
+  // through the frame's silhouette centroid, range and attitude kept; the regularisation
+  // below counts that move as part of the step from the prediction.
+  {
+    const render::CameraIntrinsics cam = renderer.tile_camera();
+    const geo::Vec3 q = x.s_c + x.C_L_c * ctx.pivot.p_L;
+    const bool in_view = q.z() > 0.0 && [&] {
+      const Eigen::Vector2d uv = cam.project(q);
+      return uv.x() >= 0.0 && uv.x() <= cam.width - 1.0 && uv.y() >= 0.0 &&
+             uv.y() <= cam.height - 1.0;
+    }();
+    Moments4 m_pred;
+    const bool visible = in_view && [&] {
+      const std::vector<cv::Mat> tile = renderer.render({x});
+      ++r->render_calls;
+      ++r->tiles_rendered;
+      return silhouette_moments(tile.front(), &m_pred);
+    }();
+    if (!visible) {
+      const geo::Vec3 ray((z(0) - cam.cx) / cam.fx, (z(1) - cam.cy) / cam.fy, 1.0);
+      const geo::Vec3 q_new = q.norm() * ray.normalized();
+      D.head<3>() = q_new - q;
+      x = ctx.pivot.plus(x, D);
+    }
+  }
   RelativePose x_prev = x;
   for (int it = 0; it < gn.prealign_iterations; ++it) {
     const std::vector<RelativePose> poses = pattern(ctx.pivot, x, h.asDiagonal());
@@ -825,6 +860,31 @@ UpdateResult sigma_point_search(const Context& ctx, PoseRenderer& renderer, Upda
   return finish(std::move(r), x, R, ctx.pivot, ctx.cfg, ctx.t_s);
 }
 
+// The occlusion check (vision/occlusion.hpp) of a successful search's pose, on the finest
+// level the search used.
+UpdateResult check_occlusion(const Context& ctx, PoseRenderer& renderer, double blur_sigma_px,
+                             UpdateResult r) {
+  const std::vector<cv::Mat> tiles = renderer.render({r.measurement.pose});
+  ++r.render_calls;
+  ++r.tiles_rendered;
+  cv::Mat frame = ctx.frame_gray;
+  if (frame.size() != renderer.tile_size()) {
+    cv::resize(ctx.frame_gray, frame, renderer.tile_size(), 0, 0, cv::INTER_AREA);
+  }
+  const vision::UnexplainedRegion u = vision::unexplained_region(
+      frame, tiles.front(), ctx.cfg.occlusion, blur_sigma_px, renderer.downscale());
+  r.unexplained_fraction = u.fraction;
+  if (vision::occluded(u, ctx.cfg.occlusion)) {
+    return failure(std::move(r), UpdateStatus::kOccluded,
+                   "the best render leaves " + std::to_string(u.area_px) + " px unexplained (" +
+                       std::to_string(100.0 * u.fraction) +
+                       "% of the tanker's silhouette > max_fraction " +
+                       std::to_string(100.0 * ctx.cfg.occlusion.max_fraction) +
+                       "%): an occluder or glare in the view");
+  }
+  return r;
+}
+
 }  // namespace
 
 UpdateResult ImageUpdater::update(const geo::RelativePose& predicted, const geo::Mat6& covariance,
@@ -873,8 +933,14 @@ UpdateResult ImageUpdater::update(const geo::RelativePose& predicted, const geo:
   }
   const Context ctx{config_, predicted, pivot, P, llt.matrixL(), gray, t_s};
   switch (config_.search) {
-    case SearchKind::kThesis:
-      return done(thesis_search(ctx, level(config_.thesis.downscale), std::move(r)));
+    case SearchKind::kThesis: {
+      PoseRenderer& renderer = level(config_.thesis.downscale);
+      UpdateResult res = thesis_search(ctx, renderer, std::move(r));
+      if (res.ok() && config_.occlusion.enabled) {
+        res = check_occlusion(ctx, renderer, config_.metric.blur_sigma_px, std::move(res));
+      }
+      return done(std::move(res));
+    }
     case SearchKind::kGaussNewton: {
       std::vector<PoseRenderer*> levels;
       for (int d : config_.gauss_newton.downscales) levels.push_back(&level(d));
@@ -915,11 +981,19 @@ UpdateResult ImageUpdater::update(const geo::RelativePose& predicted, const geo:
         }
         res = std::move(best);
       }
-      res = done(std::move(res));
-      return res;
+      if (res.ok() && config_.occlusion.enabled) {
+        res = check_occlusion(ctx, *levels.back(), gn.blur_sigma_px.back(), std::move(res));
+      }
+      return done(std::move(res));
     }
-    case SearchKind::kSigmaPoint:
-      return done(sigma_point_search(ctx, level(config_.sigma_point.downscale), std::move(r)));
+    case SearchKind::kSigmaPoint: {
+      PoseRenderer& renderer = level(config_.sigma_point.downscale);
+      UpdateResult res = sigma_point_search(ctx, renderer, std::move(r));
+      if (res.ok() && config_.occlusion.enabled) {
+        res = check_occlusion(ctx, renderer, config_.metric.blur_sigma_px, std::move(res));
+      }
+      return done(std::move(res));
+    }
   }
   return done(std::move(r));
 }

@@ -22,6 +22,10 @@ cv::Size BatchPoseRenderer::tile_size() const {
 
 int BatchPoseRenderer::downscale() const { return renderer_.config().downscale; }
 
+render::CameraIntrinsics BatchPoseRenderer::tile_camera() const {
+  return renderer_.config().tile_camera();
+}
+
 RendererPyramid::RendererPyramid(const render::RendererConfig& config, const render::Mesh& mesh,
                                  const std::vector<int>& downscales) {
   for (int d : downscales) {

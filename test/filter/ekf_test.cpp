@@ -7,6 +7,8 @@
 #include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <memory>
 #include <string>
 
@@ -92,6 +94,51 @@ TEST(FilterEkf, CovarianceStaysSymmetricPositiveDefinite) {
   const Vec24 d = P.diagonal().cwiseSqrt();
   const Mat24 C = d.cwiseInverse().asDiagonal() * P * d.cwiseInverse().asDiagonal();
   EXPECT_GT(Eigen::SelfAdjointEigenSolver<Mat24>(C).eigenvalues().minCoeff(), 0.0);
+}
+
+// One precise measurement of the truth from an estimate 10 m and 5 deg off (the lead, per
+// axis; P0 enlarged to match, as faults_initial_error.yaml): the relative pose after the
+// update must agree with the measurement to within a few of its sigmas, which a single
+// linearisation misses by the second-order term ~ |dphi| |s| (5 deg x 30 m ~ 1 m). The
+// iterated update must get there; the plain EKF (update_iterations = 1) is shown to miss.
+TEST(FilterEkf, IteratedUpdateReachesAMeasurementFarFromThePrediction) {
+  dynamics::LevelFlightConfig lc;
+  lc.duration_s = 10.0;
+  auto lead = std::make_shared<dynamics::LevelFlight>(lc);
+  const dynamics::Formation wing(
+      lead, dynamics::FormationGeometry{},
+      dynamics::FormationSchedule::hold(dynamics::FormationPosition::kPrecontact));
+  NominalState truth;
+  truth.wing = wing.at(0.0).nav_state();
+  truth.lead = lead_state_from(lead->at(0.0).nav_state());
+  Vec24 dx0 = Vec24::Zero();
+  dx0.segment<3>(ix::kPosL) << 10.0, -10.0, 10.0;
+  dx0.segment<3>(ix::kAttL) << 5.0 * kDeg, -5.0 * kDeg, 5.0 * kDeg;
+  const auto run = [&](int iterations) {
+    FilterConfig config;
+    config.imu = ins::load_imu_preset(PRENAV_SOURCE_DIR "/config/imu/h764g.yaml");
+    config.update_iterations = iterations;
+    Mat24 P0 = config.initial_covariance();
+    for (int k = 0; k < 3; ++k) {
+      P0(ix::kPosL + k, ix::kPosL + k) = 100.0;
+      P0(ix::kAttL + k, ix::kAttL + k) = std::pow(5.0 * kDeg, 2);
+    }
+    RelativeNavFilter f(config, boxplus(truth, -dx0), P0);
+    geo::RelativePoseMeasurement z;
+    z.R = (Vec6() << 1e-4, 1e-4, 4e-4, 1e-7, 1e-7, 1e-7).finished().asDiagonal();
+    z.pose = relative_pose(truth.wing, truth.lead, config.camera);
+    EXPECT_TRUE(f.update(z).applied);
+    const Vec6 e = z.pose.boxminus(f.predicted_measurement());
+    return std::sqrt(e.dot(z.R.inverse() * e));  // Mahalanobis distance in R
+  };
+  const double iterated = run(5);
+  const double plain = run(1);
+  std::printf("measurement residual after the update: iterated %.3f, plain EKF %.1f sigma\n",
+              iterated, plain);
+  // The prior pulls the posterior off the measurement by far less than one sigma (R is
+  // 10^4-10^6 times tighter than P0 here); 3 sigma is generous.
+  EXPECT_LT(iterated, 3.0);
+  EXPECT_GT(plain, 10.0);
 }
 
 TEST(FilterEkf, DefaultConfigFileMatchesTheStructDefaults) {

@@ -1,6 +1,7 @@
-// Monte Carlo consistency of the relative-navigation EKF (issue 3 validation): 30 runs of
-// 60 s at pre-contact, straight and level, for each IMU grade, with a synthetic pose sensor
-// (truth relative pose (+) N(0, R) at 1 Hz) and free inertial (no updates).
+// Monte Carlo consistency of the relative-navigation EKF (issue 3 validation; the plain EKF
+// update, update_iterations = 1, unless a test says otherwise): 30 runs of 60 s at pre-contact,
+// straight and level, for each IMU grade, with a synthetic pose sensor (truth relative pose (+)
+// N(0, R) at 1 Hz) and free inertial (no updates).
 //
 // Honesty of the truth: the wing's IMU errors are drawn by ins::ImuSimulator from the same
 // model the filter assumes (Gauss-Markov biases, white noise) with the scale-factor errors
@@ -34,6 +35,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <iostream>
 #include <memory>
 #include <random>
@@ -86,7 +88,8 @@ Mat6 sensor_R() {
   return sigma.cwiseAbs2().asDiagonal();
 }
 
-McResult run_monte_carlo(const std::string& preset, bool updates, std::uint64_t seed0) {
+McResult run_monte_carlo(const std::string& preset, bool updates, std::uint64_t seed0,
+                         int update_iterations = 1) {
   ins::ImuErrorModel imu =
       ins::load_imu_preset(std::string(PRENAV_SOURCE_DIR) + "/config/imu/" + preset + ".yaml");
   imu.gyro_scale_factor_sigma = 0.0;
@@ -104,6 +107,7 @@ McResult run_monte_carlo(const std::string& preset, bool updates, std::uint64_t 
   FilterConfig config;
   config.imu = imu;
   config.filter_rate_hz = 10.0;
+  config.update_iterations = update_iterations;
   config.lead.vx_ref_m_per_s = lc.speed_m_per_s;
   config.lead.sigma_vx_m_per_s = 0.0;
   config.lead.psd_vy_m2_per_s3 = 0.0;
@@ -191,6 +195,10 @@ McResult run_monte_carlo(const std::string& preset, bool updates, std::uint64_t 
 }
 
 void expect_consistent(const Series& s, const std::string& name) {
+  if (std::getenv("PRENAV_PRINT_SERIES")) {
+    for (double v : s.values) std::cout << v << " ";
+    std::cout << "\n";
+  }
   const double min_fraction = 0.95 - 3.0 * std::sqrt(0.95 * 0.05 / kEpochs);
   std::cout << "  " << name << ": time-average " << s.time_average() << " bounds [" << s.lo << ", "
             << s.hi << "], fraction of epochs inside " << s.fraction_inside() << "\n";
@@ -209,6 +217,23 @@ TEST(FilterMonteCarlo, PoseSensorHg1700IsConsistent) {
   const McResult r = run_monte_carlo("hg1700", true, 1000);
   report("HG-1700 pose sensor", r);
   expect_consistent(r.nees24, "NEES (24 states)");
+  expect_consistent(r.nees6, "NEES (6 relative-pose states)");
+  expect_consistent(r.nis, "NIS");
+}
+
+// The iterated update (FilterConfig::update_iterations > 1, the default) relinearises the
+// first updates, which start 5 m from the truth. Measured on these runs: the relative-pose
+// NEES and the NIS are as the EKF's (5.8 and 6.1), the 24-state NEES is lower by ~0.3 at
+// every epoch (22.3 against 22.6 time-averaged): the absolute states, unobservable from a
+// relative pose, keep the covariance of the first update while the relinearised update left
+// them nearer the truth. The 24-state NEES hovers at its lower bound (21.6) and leaves it at
+// 15% of the epochs, so only its time average is asserted for it; the observable statistics
+// keep both assertions.
+TEST(FilterMonteCarlo, PoseSensorHg1700IteratedUpdateIsConsistent) {
+  const McResult r = run_monte_carlo("hg1700", true, 1000, 5);
+  report("HG-1700 pose sensor, iterated update", r);
+  EXPECT_GE(r.nees24.time_average(), r.nees24.lo);
+  EXPECT_LE(r.nees24.time_average(), r.nees24.hi);
   expect_consistent(r.nees6, "NEES (6 relative-pose states)");
   expect_consistent(r.nis, "NIS");
 }

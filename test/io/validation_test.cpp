@@ -3,8 +3,7 @@
 // unphysical value each give one io::ConfigError naming file:line and the key path.
 //
 // Line numbers are those of the texts below (1-based; a key's line is the line its name is
-// on). DISABLED_ tests document gaps in readers this suite's author does not own; they pass
-// once the reader is fixed (see the comment on each).
+// on).
 #include <prenav/dynamics/config.hpp>
 #include <prenav/filter/config.hpp>
 #include <prenav/ins/imu_model.hpp>
@@ -355,14 +354,19 @@ TEST(IoValidation, RendererConfigOutOfRange) {
                8, "downscale", "must be >= 1");
 }
 
-// render/batch_renderer.cpp: optional keys read through has() are not known to finish(), so a
-// misspelt optional key is refused without a suggestion. Fix (one place, io/config.cpp):
-// let has(key) register `key` as a valid name for finish()'s suggestions (a separate "known"
-// set, so has() alone does not accept a key). The same holds for vision/metrics.cpp,
-// update/image_update.cpp, render/model.cpp and the formation geometry vectors.
-TEST(IoValidation, DISABLED_RendererConfigMisspeltOptionalKeyIsSuggested) {
+// Optional keys are read through has(): finish() must know them as valid names to suggest
+// one for a misspelling, and still refuse the misspelt key.
+TEST(IoValidation, RendererConfigMisspeltOptionalKeyIsSuggested) {
   expect_error([] { load_renderer(kRenderer + "grazing_darkenin: 0.3\n"); }, "r.yaml", 13,
                "grazing_darkenin", "did you mean 'grazing_darkening'?");
+}
+
+// has() alone does not make a key acceptable: a key asked about but never read is refused.
+TEST(IoValidation, KeyAskedAboutButNotReadIsRefused) {
+  const io::ConfigNode n = parse("a: 1\nb: 2\n", "k.yaml");
+  EXPECT_TRUE(n.has("b"));
+  EXPECT_EQ(n.get_int("a"), 1);
+  expect_error([&] { n.finish(); }, "k.yaml", 2, "b", "unknown key");
 }
 
 // ---- vision: metric ------------------------------------------------------------------------
@@ -405,10 +409,9 @@ TEST(IoValidation, UpdateConfigCases) {
                "u.yaml", 3, "update.r_floor.sigma_position_m", "every component must be > 0");
 }
 
-// update/image_update.cpp: integer keys read with get_in_range and cast to int accept 2.5 as
-// 2 (thesis.max_iterations, thesis.downscale, gauss_newton.levels, sigma_point.*). Fix: read
-// them with get_int and range-check the integer.
-TEST(IoValidation, DISABLED_UpdateConfigFractionalIterationCountIsRefused) {
+// Integer keys (iteration counts, downscales, levels) refuse a fractional value instead of
+// truncating it.
+TEST(IoValidation, UpdateConfigFractionalIterationCountIsRefused) {
   expect_error(
       [] {
         update::UpdateConfig::from_config(

@@ -177,52 +177,62 @@ TEST(SimFaultEnsemble, BlankImageFramesAreRefused) {
   expect_corrupted_refused(s, run_all(s), "blank");
 }
 
-// Partly occluded frames: the image update often still converges near the true pose and
-// the NIS gate passes them (issue 8's "100% gated" target is NOT met for occlusions; an
-// occlusion test inside the image update is needed, see the robustness report). What must hold
-// regardless: an accepted occluded frame leaves the errors inside 3 filter sigmas, and no run
-// diverges. The fraction refused is printed.
-void expect_occlusions_harmless(const Scenario& s) {
+// Partly occluded frames: the image update's occlusion check (vision/occlusion.hpp) must
+// refuse every one (issue 8: 100% of corrupted frames gated) - before this check a glare blob
+// biased the pose by ~6 sigma while the NIS gate passed it - and must not refuse the clean
+// frames between them: a correct match leaves no region wider than the opening unexplained,
+// so every clean frame is accepted except by the NIS gate's 0.1% (none expected in ~20).
+void expect_occlusions_refused(const Scenario& s) {
   const std::vector<RunResult> runs = run_all(s);
-  int frames = 0, accepted = 0;
+  expect_corrupted_refused(s, runs, "occluded");
+  int occluded = 0, clean = 0, clean_accepted = 0;
   for (const RunResult& r : runs) {
     for (const RunSample& x : r.samples) {
-      if (x.fault != "occluded") continue;
-      ++frames;
-      if (x.status != "ok") continue;
-      ++accepted;
-      for (int a = 0; a < 3; ++a) {
-        EXPECT_LE(std::abs(x.err_p_W_m(a)), 3.0 * x.sigma_p_W_m(a))
-            << "run " << r.run_index << " t " << x.t_s << " axis " << a;
-        EXPECT_LE(std::abs(x.err_att_W_deg(a)), 3.0 * x.sigma_att_W_deg(a))
-            << "run " << r.run_index << " t " << x.t_s << " axis " << a;
+      if (x.fault == "occluded") {
+        occluded += x.status == "occluded";
+      } else if (x.fault == "none" && x.status != "none") {
+        ++clean;
+        clean_accepted += x.status == "ok";
       }
     }
   }
-  EXPECT_GT(frames, 0);
-  std::printf("occluded frames %d, accepted %d\n", frames, accepted);
-  EXPECT_EQ(integrity(s, runs)["divergent_runs"].get<int>(), 0);
+  EXPECT_GT(occluded, 0) << "no frame was refused by the occlusion check itself";
+  EXPECT_GT(clean, 0);
+  EXPECT_EQ(clean_accepted, clean) << "the occlusion check refused clean frames";
 }
 
-// KNOWN FAILURE (issue 8 target not met): a saturated glare blob over the tanker biases the
-// Gauss-Newton pose while its R stays tight; the innovation is inside the NIS gate (the prior
-// H P H^T is wide), so the frame is accepted and the posterior error reaches ~6 sigma (seed 11:
-// 4 of 7 glare frames accepted, 0.48 m against sigma 0.08 m). The NIS gate cannot see this; the
-// image update must refuse such frames itself (e.g. pixels saturated in the frame but not in
-// the best render, or a robust residual outlier fraction -> a failure status). Enable when it
-// does.
-TEST(SimFaultEnsemble, DISABLED_GlareFramesDoNotCorruptTheEstimate) {
+TEST(SimFaultEnsemble, GlareFramesAreRefused) {
   Scenario s = scenario("faults_glare.yaml", 8.0, 2, SensorKind::kImage);
   s.faults.start_s = 2.0;
   s.faults.occlusion_probability = 0.5;
-  expect_occlusions_harmless(s);
+  expect_occlusions_refused(s);
 }
 
-TEST(SimFaultEnsemble, BoomFramesDoNotCorruptTheEstimate) {
+TEST(SimFaultEnsemble, BoomFramesAreRefused) {
   Scenario s = scenario("faults_boom.yaml", 8.0, 2, SensorKind::kImage);
   s.faults.start_s = 2.0;
   s.faults.occlusion_probability = 0.5;
-  expect_occlusions_harmless(s);
+  expect_occlusions_refused(s);
+}
+
+TEST(SimFaultEnsemble, StaleImageFramesAreRefusedAsRepeats) {
+  // A stale frame is a stuck buffer delivering an earlier frame again, bit for bit; the
+  // repeated-frame check refuses it before the search, whatever the pose did meanwhile (in
+  // the pre-contact hold it barely moves, and the NIS gate alone would pass it).
+  Scenario s = scenario("faults_stale.yaml", 10.0, 2, SensorKind::kImage);
+  s.faults.start_s = 4.0;
+  s.faults.stale_probability = 0.5;
+  const std::vector<RunResult> runs = run_all(s);
+  expect_corrupted_refused(s, runs, "stale");
+  for (const RunResult& r : runs) {
+    for (const RunSample& x : r.samples) {
+      if (x.fault == "stale") {
+        EXPECT_EQ(x.status, "repeated_frame") << "t " << x.t_s;
+      } else if (x.fault == "none" && x.status != "none") {
+        EXPECT_NE(x.status, "repeated_frame");
+      }
+    }
+  }
 }
 
 TEST(SimFaultEnsemble, StaleSyntheticMeasurementsDuringTheTransitionAreGated) {

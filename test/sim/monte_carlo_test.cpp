@@ -128,7 +128,7 @@ TEST(MonteCarloSynthetic, InitialErrorIsDrawnWithTheConfiguredSigma) {
   double sq = 0.0, sq_x = 0.0;
   const int n = 200;
   for (int r = 0; r < n; ++r) {
-    const RunSample& x = mc.run(r).samples.front();
+    const RunSample x = mc.run(r).samples.front();  // a copy: the RunResult is a temporary
     sq += x.err_p_W_m.y() * x.err_p_W_m.y();
     sq_x += x.err_p_W_m.x() * x.err_p_W_m.x();
     // P0 enlarged to match: the roll sigma of the relative attitude is at least 2 deg.

@@ -72,6 +72,27 @@ TEST_P(Acquisition, TenMetresLateralUnderTheFirstUpdatesPrior) {
   EXPECT_LT(e.tail<3>().norm() / kDeg, 0.1);
 }
 
+// The prediction so far off that the tanker is outside the view: 40 m lateral, a 2-sigma
+// draw of the prior below (the 40 m span keeps part of the airframe in view up to ~35 m). No
+// render to compare moments with: the pre-alignment must first turn the prediction onto the
+// frame's silhouette (before it did, such starts failed as all_tiles_empty - 14 of 30 runs
+// of faults_initial_error.yaml never acquired), then converge to the same 5 cm / 0.1 deg.
+TEST_P(Acquisition, TankerOutsideThePredictedViewIsFound) {
+  const double sign = GetParam() == 0 ? 1.0 : -1.0;
+  const geo::RelativePose truth = testing::precontact_pose();
+  ImageUpdater updater(UpdateConfig{}, rig().pyramid->levels());
+  const geo::RelativePose predicted =
+      truth.boxplus(lateral_roll_offset(truth, sign * 40.0, sign * 4.0 * kDeg));
+  ASSERT_EQ(cv::countNonZero(frame_at(predicted)), 0) << "the prediction must be out of view";
+  geo::Vec6 sigma;
+  sigma << 20.0, 10.0, 10.0, 5.0 * kDeg, 5.0 * kDeg, 5.0 * kDeg;
+  const UpdateResult r = updater.update(predicted, sigma.cwiseAbs2().asDiagonal(), frame_at(truth));
+  ASSERT_TRUE(r.ok()) << status_name(r.status) << ": " << r.reason;
+  const geo::Vec6 e = r.measurement.pose.boxminus(truth);
+  EXPECT_LT(e.head<3>().norm(), 0.05);
+  EXPECT_LT(e.tail<3>().norm() / kDeg, 0.1);
+}
+
 // A frame of another place altogether (the prediction 15 m off with a tracking prior of 5 cm):
 // whatever the search settles on is a poor match and must come back as a status.
 TEST(Acquisition, FalseMatchIsAStatusNotAMeasurement) {

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "update/test_poses.hpp"
 #include <cstdlib>
@@ -84,7 +85,31 @@ TEST_P(GaussNewtonAt, RecoversTheTruthPose) {
   const geo::Vec6 e = truth().boxminus(r.measurement.pose);
   EXPECT_LT(e.head<3>().norm(), 0.05);
   EXPECT_LT(angle_deg(e), 0.1);
-  EXPECT_EQ(r.tiles_rendered, 13 * r.render_calls);  // one atlas of 13 per iteration
+  // One atlas of 13 per iteration, then the occlusion check's single tile.
+  EXPECT_EQ(r.tiles_rendered, 13 * (r.render_calls - 1) + 1);
+  EXPECT_LT(r.unexplained_fraction, 0.01);  // a correct match explains the whole frame
+}
+
+// The occlusion check (vision/occlusion.hpp) refuses a converged result on a frame with a
+// saturated glare disc over the airframe, and says why; the same search on the clean frame
+// is accepted.
+TEST_P(GaussNewtonAt, GlareOverTheAirframeIsRefusedAsOccluded) {
+  cv::Mat frame = frame_at(truth());
+  cv::Mat mask;
+  cv::threshold(frame, mask, 0, 255, cv::THRESH_BINARY);
+  const cv::Moments m = cv::moments(mask, true);
+  const cv::Point centre(static_cast<int>(m.m10 / m.m00), static_cast<int>(m.m01 / m.m00));
+  cv::circle(frame, centre, 20, cv::Scalar(255), cv::FILLED);
+  const UpdateResult r = run(SearchKind::kGaussNewton, truth(), frame);
+  EXPECT_EQ(r.status, UpdateStatus::kOccluded) << status_name(r.status) << ": " << r.reason;
+  EXPECT_NE(r.reason.find("unexplained"), std::string::npos) << r.reason;
+  // A disc of radius 20 px is 1257 px, some of it over parts as bright as the glare: above
+  // the 5% threshold of a silhouette of ~10^4 px. (A 30 px disc already stops the search
+  // from converging at pre-contact: refused too, as iteration_cap.)
+  EXPECT_GT(r.unexplained_fraction, 0.05);
+  UpdateConfig off;
+  off.occlusion.enabled = false;
+  EXPECT_TRUE(run(SearchKind::kGaussNewton, truth(), frame, off).ok());
 }
 
 // Issue 5: with 5% image noise within 20 cm and 0.5 deg; R grows with the noise.
@@ -110,7 +135,11 @@ INSTANTIATE_TEST_SUITE_P(Positions, GaussNewtonAt, ::testing::Values(0, 1), [](c
 // for the truth within one final (10%) step in every axis; see RangeErrorEndsWithinItsFinalStep.
 TEST(ThesisSearch, SettlesAndImprovesOnThePrediction) {
   const geo::RelativePose truth = testing::precontact_pose();
-  const UpdateResult r = run(SearchKind::kThesis, truth, frame_at(truth));
+  // Where it settles, 3 m / 5 deg off, its render leaves ~18% of the silhouette unexplained
+  // and the occlusion check refuses it (rightly); this test is about the search itself.
+  UpdateConfig cfg;
+  cfg.occlusion.enabled = false;
+  const UpdateResult r = run(SearchKind::kThesis, truth, frame_at(truth), cfg);
   ASSERT_TRUE(r.ok()) << r.reason;
   const geo::Vec6 e = truth.boxminus(r.measurement.pose);
   const geo::Vec6 e0 = testing::test_offset();

@@ -58,11 +58,21 @@ TEST(ModelMismatch, TrackingUpdateIsBiasedNotDivergent) {
     cv::absdiff(frame, ours_at_truth, diff);
     cv::imwrite(std::string(dir) + "/mismatch_diff.png", diff);
   }
-  ImageUpdater updater(UpdateConfig{}, pyramid.levels());
   geo::Vec6 offset;
   offset << 0.3, -0.3, 0.3, 0.3 * kDeg, -0.3 * kDeg, 0.3 * kDeg;
   geo::Vec6 sigma;
   sigma << 0.3, 0.3, 0.3, 0.3 * kDeg, 0.3 * kDeg, 0.3 * kDeg;
+  // The occlusion check cannot tell an unmodelled airframe from an occluder: it refuses the
+  // mismatched frame (the scenario precontact_nav_mismatch.yaml turns it off, as here).
+  {
+    ImageUpdater checked(UpdateConfig{}, pyramid.levels());
+    const UpdateResult c =
+        checked.update(truth.boxplus(offset), sigma.cwiseAbs2().asDiagonal(), frame);
+    EXPECT_EQ(c.status, UpdateStatus::kOccluded) << status_name(c.status) << ": " << c.reason;
+  }
+  UpdateConfig cfg;
+  cfg.occlusion.enabled = false;
+  ImageUpdater updater(cfg, pyramid.levels());
   const UpdateResult r =
       updater.update(truth.boxplus(offset), sigma.cwiseAbs2().asDiagonal(), frame);
   std::printf("status %s corr %.3f reason '%s'\n", status_name(r.status), r.correlation,

@@ -68,10 +68,17 @@ struct IntegrityConfig {
   // lambda. Each further K rejections multiply the factor again, up to max_inflation.
   double reacquire_inflation = 4.0;
   double max_inflation = 100.0;
+  // A camera frame bit-identical to one received in the last this many seconds is refused
+  // (a stuck or replayed buffer: a live sensor's noise never repeats a frame exactly); see
+  // vision/frame_history.hpp. 0: no check.
+  double repeated_frame_window_s = 10.0;
 };
 
 struct FilterConfig {
   double filter_rate_hz = 10.0;  // covariance propagation rate (the INS runs at the IMU rate)
+  // Relinearisations of a relative-pose update (iterated EKF; 1: the plain EKF update). A
+  // tracking update converges in 2; an acquisition update from metres off in 3-4.
+  int update_iterations = 5;
   LeadModelConfig lead;
   ins::ImuErrorModel imu;  // wing IMU (3.1)-(3.4); scale factors are not estimated
   InitialUncertainty initial;

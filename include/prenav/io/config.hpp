@@ -71,6 +71,8 @@ class ConfigNode {
   double get_nonnegative(const std::string& key) const;
   double get_positive(const std::string& key) const;
   double get_in_range(const std::string& key, double lo, double hi) const;
+  /// An integer in [lo, hi]; a fractional number is refused, not truncated.
+  int get_int_in_range(const std::string& key, int lo, int hi) const;
   /// One of the listed words.
   std::string get_choice(const std::string& key, const std::vector<std::string>& choices) const;
   std::string get_choice_or(const std::string& key, const std::vector<std::string>& choices,
@@ -95,7 +97,8 @@ class ConfigNode {
   std::string file_;
   std::string path_;
   std::unique_ptr<YAML::Node> node_;
-  std::shared_ptr<std::set<std::string>> used_;
+  std::shared_ptr<std::set<std::string>> used_;   // keys a getter took
+  std::shared_ptr<std::set<std::string>> known_;  // keys has() asked about (suggestions only)
 };
 
 /// Levenshtein distance, used for "did you mean" suggestions.

@@ -25,9 +25,11 @@
 #include <prenav/geo/relative_pose.hpp>
 #include <prenav/update/pose_renderer.hpp>
 #include <prenav/vision/metrics.hpp>
+#include <prenav/vision/occlusion.hpp>
 
 #include <opencv2/core.hpp>
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -51,6 +53,7 @@ enum class UpdateStatus {
   kIterationCap,     // the search did not converge within its iteration cap
   kCovarianceNotPd,  // the prior covariance has no Cholesky factor
   kUnobservable,     // the final information matrix is singular: no finite R
+  kOccluded,         // the best render leaves a compact part of the frame unexplained
 };
 const char* status_name(UpdateStatus status);
 
@@ -150,6 +153,9 @@ struct UpdateConfig {
   // from the predicted model itself.
   double model_scale_sigma = 0.0;     // fraction
   double model_attitude_sigma = 0.0;  // rad
+  // After every successful search: refuse the result when the best render leaves a compact
+  // part of the frame unexplained (glare, the boom across the view; vision/occlusion.hpp).
+  vision::OcclusionConfig occlusion;
   ThesisSearchConfig thesis;
   GaussNewtonConfig gauss_newton;
   SigmaPointConfig sigma_point;
@@ -170,6 +176,8 @@ struct UpdateResult {
   double latency_s = 0.0;    // wall time of the whole update
   double final_score = 0.0;  // metric of the best render against the frame
   double correlation = 0.0;  // normalised correlation of it (ssd, gradient)
+  // The occlusion check of the final pose (NaN when the search failed before it).
+  double unexplained_fraction = std::numeric_limits<double>::quiet_NaN();
   bool ok() const { return status == UpdateStatus::kOk; }
 };
 

@@ -3,6 +3,7 @@
 // The searches use this interface, so they can be tested with a synthetic renderer and run on
 // render::BatchRenderer (BatchPoseRenderer below) in the filter.
 #include <prenav/geo/relative_pose.hpp>
+#include <prenav/render/camera.hpp>
 
 #include <opencv2/core.hpp>
 
@@ -27,6 +28,8 @@ class PoseRenderer {
   virtual cv::Size tile_size() const = 0;
   /// The tile's resolution divisor relative to the camera frame (1 = full resolution).
   virtual int downscale() const = 0;
+  /// The intrinsics of a tile (the camera at 1/downscale() resolution).
+  virtual render::CameraIntrinsics tile_camera() const = 0;
 };
 
 /// render::BatchRenderer behind the PoseRenderer interface (no ownership).
@@ -37,6 +40,7 @@ class BatchPoseRenderer : public PoseRenderer {
   int max_tiles() const override;
   cv::Size tile_size() const override;
   int downscale() const override;
+  render::CameraIntrinsics tile_camera() const override;
 
  private:
   render::BatchRenderer& renderer_;
