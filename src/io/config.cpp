@@ -16,12 +16,22 @@ std::string locate(const std::string& file, int line, const std::string& key) {
   return key.empty() ? fmt::format("{}:{}", file, line) : fmt::format("{}:{}: {}", file, line, key);
 }
 
+// No config of ours nests this deep; a YAML alias that contains itself (a: &x [*x]) makes
+// the document a cycle, which a recursive walk would follow until the stack overflows (found
+// by fuzz_config).
+constexpr int kMaxDepth = 64;
+
 // Every mapping key must be a plain word and appear once: the getters look keys up by name,
 // so a sequence used as a key or a repeated key would otherwise be silently unreachable.
-void check_keys(const YAML::Node& node, const std::string& file, const std::string& path) {
+void check_keys(const YAML::Node& node, const std::string& file, const std::string& path,
+                int depth = 0) {
+  if (depth > kMaxDepth) {
+    throw ConfigError(file, node.Mark().line + 1, path,
+                      fmt::format("nested deeper than {} levels (a recursive alias?)", kMaxDepth));
+  }
   if (node.IsSequence()) {
     for (const auto& item : node) {
-      check_keys(item, file, path);
+      check_keys(item, file, path, depth + 1);
     }
     return;
   }
@@ -38,7 +48,7 @@ void check_keys(const YAML::Node& node, const std::string& file, const std::stri
     if (!seen.insert(key).second) {
       throw ConfigError(file, kv.first.Mark().line + 1, key_path, "duplicate key");
     }
-    check_keys(kv.second, file, key_path);
+    check_keys(kv.second, file, key_path, depth + 1);
   }
 }
 

@@ -100,6 +100,16 @@ TEST(Config, NonScalarKeyIsRefusedWithItsLine) {
   EXPECT_NE(std::string(e.what()).find("plain word"), std::string::npos) << e.what();
 }
 
+TEST(Config, RecursiveAliasIsRefusedNotFollowedForever) {
+  // Found by fuzz_config (a stack overflow): an alias inside its own anchor makes the document
+  // a cycle. It must be one located ConfigError.
+  const ConfigError e =
+      expect_error([] { ConfigNode::load_string("b: 2\na: &x [1, 2, *x]\n", "r.yaml"); });
+  EXPECT_NE(std::string(e.what()).find("recursive alias"), std::string::npos) << e.what();
+  EXPECT_EQ(e.file(), "r.yaml");
+  EXPECT_EQ(e.key(), "a");
+}
+
 TEST(Config, DuplicateKeyIsRefused) {
   const ConfigError e =
       expect_error([] { ConfigNode::load_string("imu:\n  tau_s: 1\n  tau_s: 2\n", "d.yaml"); });

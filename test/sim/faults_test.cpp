@@ -299,6 +299,27 @@ TEST(SimFaultEnsemble, LargeInitialErrorsConverge) {
   EXPECT_GT(s.initial_error.lead_position_ned_sigma_m.minCoeff(), 9.9);
 }
 
+TEST(SimFaultEnsemble, LargeInitialErrorsAreAcquiredFromImages) {
+  // The image pipeline from 10 m / 5 deg per axis (faults_initial_error.yaml): the prediction
+  // often shows no tanker at all. Every run must acquire within its first three frames (in the
+  // 30-run ensemble of that file every run did), and none may diverge - the re-pointing of an
+  // out-of-view prediction and the iterated EKF update under test.
+  Scenario s = scenario("faults_initial_error.yaml", 12.0, 4, SensorKind::kImage);
+  const std::vector<RunResult> runs = run_all(s);
+  for (const RunResult& r : runs) {
+    double first_ok = -1.0;
+    for (const RunSample& x : r.samples) {
+      if (x.status == "ok") {
+        first_ok = x.t_s - r.samples.front().t_s;
+        break;
+      }
+    }
+    EXPECT_GE(first_ok, 0.0) << "run " << r.run_index << " never acquired";
+    EXPECT_LE(first_ok, 3.0 + 1e-3) << "run " << r.run_index;
+  }
+  EXPECT_EQ(integrity(s, runs)["divergent_runs"].get<int>(), 0);
+}
+
 TEST(SimFaultEnsemble, ScenarioWithoutFaultsIsUnchangedByTheFaultStream) {
   // Faults draw from their own stream: a zero-probability fault mapping reproduces the
   // fault-free runs bit for bit.

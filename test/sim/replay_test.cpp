@@ -263,6 +263,31 @@ TEST_F(Replay, RealTimeWithProcessingDelayEndsWithinOneSigmaOfTheNonDelayedRepla
   }
 }
 
+// A stuck camera buffer in a recorded dataset: the third frame's file holds the first frame's
+// bytes. The replay must refuse it before the search (repeated_frame, counted as a rejection),
+// offline and in real time, and apply the other two.
+TEST_F(Replay, RepeatedFrameInTheDatasetIsRefused) {
+  const fs::path dir = out_dir("sim_dataset_stuck");
+  fs::remove_all(dir);
+  fs::copy(sim_->dataset, dir, fs::copy_options::recursive);
+  const io::Dataset original = io::load_dataset(dir.string());
+  ASSERT_EQ(original.images.size(), 3u);
+  fs::copy_file(original.images[0].path, original.images[2].path,
+                fs::copy_options::overwrite_existing);
+  const io::Dataset d = io::load_dataset(dir.string());
+  ReplayConfig c = replay_config(sim_->s);
+  for (bool realtime : {false, true}) {
+    c.realtime = realtime;
+    c.speed = 2.0;
+    c.image_delay_s = realtime ? 0.15 : 0.0;
+    const ReplayResult r = ReplayEngine(c, d).run();
+    int repeated = 0;
+    for (const RunSample& x : r.run.samples) repeated += x.status == "repeated_frame";
+    EXPECT_EQ(repeated, 1) << (realtime ? "real time" : "offline");
+    EXPECT_EQ(r.updates_applied, 2) << (realtime ? "real time" : "offline");
+  }
+}
+
 TEST(ReplayConfigFile, ReplayFileAndScenarioFileBothConfigureTheReplay) {
   const std::vector<std::string> dirs{std::string(PRENAV_SOURCE_DIR) + "/config"};
   const ReplayConfig r =
