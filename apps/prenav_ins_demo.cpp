@@ -15,6 +15,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "cli.hpp"
 #include <cmath>
 #include <cstdint>
 #include <memory>
@@ -93,10 +94,19 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "random seed of the IMU errors");
   app.add_option("--grades", grades, "IMU presets (names in config/imu or paths)");
   app.add_option("--config-dir", config_dir, "folder holding imu/<name>.yaml");
+  if (const auto status = prenav::apps::parse_arguments(app, argc, argv)) return *status;
+
+  // Bad input (a preset that is not found or does not validate) exits kBadInput; a failure
+  // of the run itself exits 1.
+  std::vector<prenav::ins::ImuErrorModel> imus;
   try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
+    for (const std::string& grade : grades) {
+      imus.push_back(prenav::ins::load_imu_preset(
+          prenav::ins::find_imu_preset(grade, {config_dir, PRENAV_CONFIG_INSTALL_DIR})));
+    }
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "prenav_ins_demo: {}\n", e.what());
+    return prenav::apps::kBadInput;
   }
 
   try {
@@ -111,15 +121,13 @@ int main(int argc, char** argv) {
         "prenav_ins_demo: wing INS free-inertial error at pre-contact, straight and level,\n"
         "{:.0f} s, true initial state, seed {} (estimate minus truth, local NED)\n",
         duration_s, seed);
-    for (const std::string& grade : grades) {
-      const prenav::ins::ImuErrorModel imu = prenav::ins::load_imu_preset(
-          prenav::ins::find_imu_preset(grade, {config_dir, PRENAV_CONFIG_INSTALL_DIR}));
+    for (const prenav::ins::ImuErrorModel& imu : imus) {
       print_table(fmt::format("{} ({:.1f} Hz)", imu.name, 1.0 / imu.sample_interval_s),
                   fly(wing, imu, seed, duration_s, print_every_s));
     }
   } catch (const std::exception& e) {
     fmt::print(stderr, "prenav_ins_demo: {}\n", e.what());
-    return 2;
+    return 1;
   }
   return 0;
 }

@@ -96,6 +96,7 @@ struct Scorer {
       const std::vector<RelativePose> chunk(poses.begin() + start, poses.begin() + end);
       const prenav::render::Atlas& atlas = renderer.render(chunk);
       std::vector<cv::Mat> tiles;
+      tiles.reserve(static_cast<std::size_t>(atlas.tile_count()));
       for (int k = 0; k < atlas.tile_count(); ++k) tiles.push_back(atlas.tile(k));
       const std::vector<double> s = prenav::vision::score_tiles(tiles, ref, metric);
       out.insert(out.end(), s.begin(), s.end());

@@ -101,7 +101,7 @@ ConfigNode ConfigNode::load_string(const std::string& text, const std::string& n
     throw ConfigError(name, root.Mark().line + 1, "", "the top level must be a mapping of keys");
   }
   check_keys(root, name, "");
-  return ConfigNode(name, "", root);
+  return {name, "", root};
 }
 
 ConfigNode ConfigNode::load_file(const std::string& path) {
@@ -167,7 +167,7 @@ ConfigNode ConfigNode::child(const std::string& key) const {
   if (!v.IsMap()) {
     fail(key, "expected a mapping of keys");
   }
-  return ConfigNode(file_, key_path(key), v);
+  return {file_, key_path(key), v};
 }
 
 namespace {
@@ -262,7 +262,7 @@ int ConfigNode::get_int_in_range(const std::string& key, int lo, int hi) const {
 
 std::string ConfigNode::get_choice(const std::string& key,
                                    const std::vector<std::string>& choices) const {
-  const std::string s = get_string(key);
+  std::string s = get_string(key);
   if (std::find(choices.begin(), choices.end(), s) == choices.end()) {
     fail(key, fmt::format("must be one of {}, got '{}'", fmt::join(choices, ", "), s));
   }

@@ -459,6 +459,7 @@ std::vector<RunResult> MonteCarlo::run_all(const std::vector<int>& run_indices, 
     worker();
   } else {
     std::vector<std::thread> pool;
+    pool.reserve(static_cast<std::size_t>(n));
     for (int i = 0; i < n; ++i) pool.emplace_back(worker);
     for (std::thread& t : pool) t.join();
   }

@@ -194,7 +194,7 @@ json integrity_block(const EnsembleInfo& info, const std::vector<RunResult>& run
   json recovery = nullptr;
   if (!std::isnan(info.image_dropout_end_s) && !runs.empty()) {
     const std::vector<RunSample>& ref = runs.front().samples;
-    const double N = static_cast<double>(runs.size());
+    const auto N = static_cast<double>(runs.size());
     const double bound = std::sqrt(chi2_quantile(0.975, N) / N);
     for (std::size_t k = 0; k < ref.size(); ++k) {
       const double t_rel = ref[k].t_s - ref.front().t_s;
@@ -364,7 +364,7 @@ json summarize(const EnsembleInfo& info, std::vector<RunResult> runs, double wal
       }
     }
   }
-  const double N = static_cast<double>(runs.size());
+  const auto N = static_cast<double>(runs.size());
 
   double sq_err[3] = {0, 0, 0}, sq_sigma[3] = {0, 0, 0}, sq_att[3] = {0, 0, 0};
   double max_abs_mean[3] = {0, 0, 0}, max_std[3] = {0, 0, 0}, max_abs_mean_att[3] = {0, 0, 0};

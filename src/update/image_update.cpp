@@ -133,10 +133,10 @@ UpdateResult finish(UpdateResult r, const RelativePose& pose, const Mat6& R_pivo
                    "every degree of freedom");
   }
   if (std::isfinite(r.correlation) && r.correlation < cfg.min_correlation) {
-    return failure(std::move(r), UpdateStatus::kNoTarget,
-                   "the best render matches the frame with correlation " +
-                       std::to_string(r.correlation) + " < min_correlation " +
-                       std::to_string(cfg.min_correlation) + ": no tanker where predicted");
+    std::string why = "the best render matches the frame with correlation " +
+                      std::to_string(r.correlation) + " < min_correlation " +
+                      std::to_string(cfg.min_correlation) + ": no tanker where predicted";
+    return failure(std::move(r), UpdateStatus::kNoTarget, std::move(why));
   }
   r.status = UpdateStatus::kOk;
   r.measurement.t_s = t_s;

@@ -18,9 +18,14 @@ std::uint64_t fnv1a(std::uint64_t h, const unsigned char* p, std::size_t n) {
 }  // namespace
 
 std::uint64_t frame_hash(const cv::Mat& frame) {
-  const int header[3] = {frame.rows, frame.cols, frame.type()};
-  std::uint64_t h =
-      fnv1a(kFnvOffset, reinterpret_cast<const unsigned char*>(header), sizeof(header));
+  std::uint64_t h = kFnvOffset;
+  for (const int v : {frame.rows, frame.cols, frame.type()}) {
+    const auto u = static_cast<std::uint32_t>(v);
+    for (int b = 0; b < 4; ++b) {
+      h ^= (u >> (8 * b)) & 0xFFu;
+      h *= kFnvPrime;
+    }
+  }
   const std::size_t row_bytes = frame.cols * frame.elemSize();
   for (int y = 0; y < frame.rows; ++y) h = fnv1a(h, frame.ptr<unsigned char>(y), row_bytes);
   return h;

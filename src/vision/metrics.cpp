@@ -81,7 +81,7 @@ cv::Mat to_gray_float(const cv::Mat& image) {
 bool normalize_in_place(cv::Mat& image_f32, double min_stddev) {
   // Two passes (the mean, then the spread about it) with OpenCV's vectorised sum and dot:
   // several times faster than cv::meanStdDev on float images and as accurate.
-  const double n = static_cast<double>(image_f32.total());
+  const auto n = static_cast<double>(image_f32.total());
   const double mean = cv::sum(image_f32)[0] / n;
   image_f32.convertTo(image_f32, CV_32F, 1.0, -mean);
   const double stddev = std::sqrt(std::max(0.0, image_f32.dot(image_f32) / n));

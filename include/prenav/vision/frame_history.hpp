@@ -27,7 +27,7 @@ class FrameHistory {
   /// recorded as received at t_s. Times must not decrease.
   bool repeated(const cv::Mat& frame, double t_s);
 
-  std::size_t size() const { return seen_.size(); }
+  [[nodiscard]] std::size_t size() const { return seen_.size(); }
 
  private:
   struct Seen {
