@@ -68,6 +68,15 @@ double quantile(std::vector<double> v, double q) {
 json number_or_null(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
 
 // Everything the replay knows, written whether it finished or stopped at bad data.
+// How many images ended in each status (rows without an image, "none", are left out).
+std::map<std::string, int> status_counts(const prenav::sim::ReplayResult& r) {
+  std::map<std::string, int> n;
+  for (const prenav::sim::RunSample& x : r.run.samples) {
+    if (x.status != "none") ++n[x.status];
+  }
+  return n;
+}
+
 void write_results(const fs::path& out, const prenav::sim::ReplayConfig& config,
                    const prenav::io::Dataset& data, const prenav::sim::ReplayResult& r,
                    double wall_s, bool realtime, const std::string& stopped) {
@@ -101,12 +110,17 @@ void write_results(const fs::path& out, const prenav::sim::ReplayConfig& config,
   }
   json kinds = json::object();
   for (const auto& [k, n] : by_kind) kinds[k] = n;
+  // The outcome of every image (accepted "ok", gated, occluded, repeated_frame, no_target,
+  // ...), with or without ground truth at its row.
+  json statuses = json::object();
+  for (const auto& [st, n] : status_counts(r)) statuses[st] = n;
   j["replay"] = {{"dataset", data.root},
                  {"realtime", realtime},
                  {"bad_input_policy", prenav::io::policy_name(config.data.policy)},
                  {"rows", r.run.samples.size()},
                  {"images", r.images},
                  {"updates_applied", r.updates_applied},
+                 {"update_status", statuses},
                  {"delayed_updates", r.delayed_updates},
                  {"max_buffered_events", r.max_buffered_events},
                  {"skipped", r.skipped.size()},
@@ -210,6 +224,11 @@ int main(int argc, char** argv) {
     write_results(out, engine->config(), data, r, wall(), realtime, "");
     fmt::print("prenav_replay: {} rows, {} of {} images applied, {} bad records skipped\n",
                r.run.samples.size(), r.updates_applied, r.images, r.skipped.size());
+    std::string outcomes;
+    for (const auto& [st, n] : status_counts(r)) {
+      outcomes += fmt::format("{}{} {}", outcomes.empty() ? "" : ", ", st, n);
+    }
+    if (!outcomes.empty()) fmt::print("prenav_replay: image outcomes: {}\n", outcomes);
   } catch (const prenav::io::DatasetError& e) {
     fmt::print(stderr, "prenav_replay: {}\n", e.what());
     if (engine) {

@@ -247,6 +247,10 @@ TEST(PrenavReplayApp, SimWriteDatasetThenReplayReproducesTheSimulatedRun) {
   EXPECT_GT(compared, 100);
   // Every frame was measured and applied, in both.
   for (std::size_t k = 1; k < a.rows.size(); ++k) EXPECT_EQ(a.rows[k][a.header.size() - 2], "ok");
+  // The replay reports the outcome of every image, in its summary and on its output.
+  const nlohmann::json j = summary(rep_out);
+  EXPECT_EQ(j["replay"]["update_status"]["ok"].get<int>(), 3) << j["replay"].dump(1);
+  EXPECT_NE(r.output.find("image outcomes: ok 3"), std::string::npos) << r.output;
 }
 
 }  // namespace
