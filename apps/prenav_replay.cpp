@@ -40,16 +40,6 @@ namespace {
 
 using prenav::apps::kBadInput;
 
-std::vector<std::string> config_dirs() {
-  std::vector<std::string> dirs;
-  if (const char* env = std::getenv("PRENAV_CONFIG_DIR"); env != nullptr && *env != '\0') {
-    dirs.emplace_back(env);
-  }
-  dirs.emplace_back(std::string(PRENAV_SOURCE_DIR) + "/config");
-  dirs.emplace_back(PRENAV_CONFIG_INSTALL_DIR);
-  return dirs;
-}
-
 std::string shell_quote(const std::string& s) {
   std::string q = "'";
   for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
@@ -162,16 +152,11 @@ int main(int argc, char** argv) {
     return *status;
   }
 
-  prenav::sim::ReplayConfig config;
-  try {
-    config = prenav::sim::read_replay_config(config_path, config_dirs());
-  } catch (const prenav::io::ConfigError& e) {
-    fmt::print(stderr, "prenav_replay: {}\n", e.what());
-    return kBadInput;
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "prenav_replay: {}: {}\n", config_path, e.what());
-    return kBadInput;
-  }
+  auto read = prenav::apps::read_config("prenav_replay", config_path, [&] {
+    return prenav::sim::read_replay_config(config_path, prenav::apps::config_dirs());
+  });
+  if (!read) return kBadInput;
+  prenav::sim::ReplayConfig config = std::move(*read);
   config.realtime = realtime;
   if (speed) config.speed = *speed;
   if (image_delay) config.image_delay_s = *image_delay;

@@ -53,18 +53,8 @@ extern "C" void on_signal(int signo) {
   g_interrupted.store(true);
 }
 
-std::vector<std::string> config_dirs() {
-  std::vector<std::string> dirs;
-  if (const char* env = std::getenv("PRENAV_CONFIG_DIR"); env != nullptr && *env != '\0') {
-    dirs.emplace_back(env);
-  }
-  dirs.emplace_back(std::string(PRENAV_SOURCE_DIR) + "/config");
-  dirs.emplace_back(PRENAV_CONFIG_INSTALL_DIR);
-  return dirs;
-}
-
 std::optional<std::string> find_default_scenario() {
-  for (const std::string& d : config_dirs()) {
+  for (const std::string& d : prenav::apps::config_dirs()) {
     const fs::path p = fs::path(d) / "scenarios" / "precontact_nav.yaml";
     if (fs::exists(p)) return p.string();
   }
@@ -208,16 +198,11 @@ int main(int argc, char** argv) {
     }
     config = *found;
   }
-  prenav::sim::Scenario scenario;
-  try {
-    scenario = prenav::sim::read_scenario(config, config_dirs());
-  } catch (const prenav::io::ConfigError& e) {
-    fmt::print(stderr, "prenav_sim: {}\n", e.what());
-    return kBadInput;
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "prenav_sim: {}: {}\n", config, e.what());
-    return kBadInput;
-  }
+  auto read = prenav::apps::read_config("prenav_sim", config, [&] {
+    return prenav::sim::read_scenario(config, prenav::apps::config_dirs());
+  });
+  if (!read) return kBadInput;
+  prenav::sim::Scenario scenario = std::move(*read);
   if (runs) scenario.runs = *runs;
   if (seed) scenario.seed = static_cast<std::uint64_t>(*seed);
 

@@ -85,6 +85,14 @@ LeadState lead_state_from(const ins::NavState& body) {
   return lead;
 }
 
+NominalState nominal_from(const ins::NavState& wing, const ins::NavState& lead) {
+  NominalState x;
+  x.wing = wing;
+  x.lead = lead_state_from(lead);
+  x.lead.t_s = wing.t_s;
+  return x;
+}
+
 NominalState boxplus(const NominalState& x, const Vec24& dx) {
   const Mat3 C_n_e = C_n_e_at(x.wing.p_eb_e);
   NominalState y = x;

@@ -58,15 +58,6 @@ double wrap_deg(double a) {
   return a - 180.0;
 }
 
-filter::NominalState truth_nominal(const dynamics::BodyTruth& wing,
-                                   const dynamics::BodyTruth& lead) {
-  filter::NominalState x;
-  x.wing = wing.nav_state();
-  x.lead = filter::lead_state_from(lead.nav_state());
-  x.lead.t_s = wing.t_s;
-  return x;
-}
-
 }  // namespace
 
 std::uint64_t run_seed(std::uint64_t seed, int run_index) {
@@ -119,12 +110,13 @@ class TruthTables {
       const auto u = static_cast<std::size_t>(i);
       if (!is_log[u] && !is_sensor[u]) continue;
       epochs.push_back(Epoch{i, is_sensor[u] != 0});
-      const filter::NominalState x = truth_nominal(wing.at(t(i)), lead->at(t(i)));
+      const filter::NominalState x =
+          filter::nominal_from(wing.at(t(i)).nav_state(), lead->at(t(i)).nav_state());
       nominal.push_back(x);
       solution.push_back(filter::relative_solution(x));
       pose.push_back(filter::relative_pose(x.wing, x.lead, s.filter.camera));
     }
-    initial = truth_nominal(wing.at(t0_s), lead->at(t0_s));
+    initial = filter::nominal_from(wing.at(t0_s).nav_state(), lead->at(t0_s).nav_state());
   }
   double t(long step) const { return t0_s + static_cast<double>(step) * dt_s; }
 
@@ -323,7 +315,7 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
         cv::Mat frame;
         // A stale frame: the frame delivered age_s earlier, again, bit for bit (a stuck
         // buffer); without one (the start of a run, after a dropout) the view of then.
-        if (fault == FrameFault::kStale && faults.stale_probability > 0.0) {
+        if (fault == FrameFault::kStale) {
           const double t_then = t_s - faults.stale_age_s;
           for (auto it = delivered.rbegin(); it != delivered.rend(); ++it) {
             if (it->first <= t_then + 1e-9) {

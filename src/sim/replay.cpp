@@ -40,14 +40,6 @@ double wrap_deg(double a) {
   return a - 180.0;
 }
 
-filter::NominalState nominal_of(const io::BodyState& wing, const io::BodyState& lead) {
-  filter::NominalState x;
-  x.wing = wing.nav;
-  x.lead = filter::lead_state_from(lead.nav);
-  x.lead.t_s = wing.nav.t_s;
-  return x;
-}
-
 // The row of monte_carlo.cpp, truth fields NaN without truth.
 RunSample make_row(const filter::RelativeNavSolution& est, const filter::RelativeNavSolution* tru) {
   RunSample row;
@@ -261,7 +253,7 @@ std::optional<io::CameraSensorInfo> camera_sensor_info(const Scenario& s) {
 }
 
 filter::RelativeNavSolution truth_solution(const io::TruthRecord& truth) {
-  return filter::relative_solution(nominal_of(truth.wing, truth.lead));
+  return filter::relative_solution(filter::nominal_from(truth.wing.nav, truth.lead.nav));
 }
 
 EnsembleInfo replay_info(const ReplayConfig& config, const io::Dataset& data) {
@@ -309,7 +301,7 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
     t0_ns = d.initial->t_ns;
     if (d.initial->P0) P0 = *d.initial->P0;
   } else if (!d.truth.empty()) {
-    x0 = nominal_of(d.truth.front().wing, d.truth.front().lead);
+    x0 = filter::nominal_from(d.truth.front().wing.nav, d.truth.front().lead.nav);
     t0_ns = d.truth.front().t_ns;
   } else {
     if (d.stop_at) throw io::DatasetError(*d.stop_at);

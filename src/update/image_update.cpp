@@ -932,19 +932,22 @@ UpdateResult ImageUpdater::update(const geo::RelativePose& predicted, const geo:
                             std::to_string(config_.min_frame_stddev) + "): no tanker in view"));
   }
   const Context ctx{config_, predicted, pivot, P, llt.matrixL(), gray, t_s};
+  // Each search leaves its result, the finest renderer it used and that level's blur, for
+  // the occlusion check below.
+  UpdateResult res;
+  PoseRenderer* finest = nullptr;
+  double blur_sigma_px = config_.metric.blur_sigma_px;
   switch (config_.search) {
-    case SearchKind::kThesis: {
-      PoseRenderer& renderer = level(config_.thesis.downscale);
-      UpdateResult res = thesis_search(ctx, renderer, std::move(r));
-      if (res.ok() && config_.occlusion.enabled) {
-        res = check_occlusion(ctx, renderer, config_.metric.blur_sigma_px, std::move(res));
-      }
-      return done(std::move(res));
-    }
+    case SearchKind::kThesis:
+      finest = &level(config_.thesis.downscale);
+      res = thesis_search(ctx, *finest, std::move(r));
+      break;
     case SearchKind::kGaussNewton: {
       std::vector<PoseRenderer*> levels;
       for (int d : config_.gauss_newton.downscales) levels.push_back(&level(d));
-      UpdateResult res = gauss_newton_search(ctx, levels, r);
+      finest = levels.back();
+      blur_sigma_px = config_.gauss_newton.blur_sigma_px.back();
+      res = gauss_newton_search(ctx, levels, r);
       // Acquisition from a wide prior: when the search from the prediction fails (a false
       // basin: the iteration cap, a poor correlation, the tanker walked out of view), start
       // again from the prior's +/- 1 sigma points along its two widest principal axes (the
@@ -981,21 +984,17 @@ UpdateResult ImageUpdater::update(const geo::RelativePose& predicted, const geo:
         }
         res = std::move(best);
       }
-      if (res.ok() && config_.occlusion.enabled) {
-        res = check_occlusion(ctx, *levels.back(), gn.blur_sigma_px.back(), std::move(res));
-      }
-      return done(std::move(res));
+      break;
     }
-    case SearchKind::kSigmaPoint: {
-      PoseRenderer& renderer = level(config_.sigma_point.downscale);
-      UpdateResult res = sigma_point_search(ctx, renderer, std::move(r));
-      if (res.ok() && config_.occlusion.enabled) {
-        res = check_occlusion(ctx, renderer, config_.metric.blur_sigma_px, std::move(res));
-      }
-      return done(std::move(res));
-    }
+    case SearchKind::kSigmaPoint:
+      finest = &level(config_.sigma_point.downscale);
+      res = sigma_point_search(ctx, *finest, std::move(r));
+      break;
   }
-  return done(std::move(r));
+  if (res.ok() && config_.occlusion.enabled && finest != nullptr) {
+    res = check_occlusion(ctx, *finest, blur_sigma_px, std::move(res));
+  }
+  return done(std::move(res));
 }
 
 }  // namespace prenav::update

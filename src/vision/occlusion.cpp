@@ -30,7 +30,6 @@ void fit_photometric(const cv::Mat& f, const cv::Mat& r, const cv::Mat& mask, do
   cv::Scalar mf, sf, mr, sr;
   cv::meanStdDev(f, mf, sf, mask);
   cv::meanStdDev(r, mr, sr, mask);
-  const double n = std::max(1, cv::countNonZero(mask));
   const double var_r = sr[0] * sr[0];
   if (!(var_r > 1e-6)) {
     *gain = 1.0;
@@ -40,7 +39,6 @@ void fit_photometric(const cv::Mat& f, const cv::Mat& r, const cv::Mat& mask, do
   cv::Mat fr;
   cv::multiply(f, r, fr);
   const double cov = cv::mean(fr, mask)[0] - mf[0] * mr[0];
-  (void)n;
   *gain = cov / var_r;
   *offset = mf[0] - *gain * mr[0];
 }

@@ -1,34 +1,19 @@
 // prenav_ins_demo as a user runs it: an unknown IMU preset is bad input (exit 2); a run exits 0.
 #include <gtest/gtest.h>
 
-#include <cstdlib>
+#include "apps/app_runner.hpp"
 #include <filesystem>
-#include <fstream>
 #include <string>
-#include <sys/wait.h>
-#include <unistd.h>
 
 namespace {
 
 namespace fs = std::filesystem;
-const fs::path kApp = fs::path(PRENAV_BINARY_DIR) / "apps" / "prenav_ins_demo";
-// Per process: ctest runs the tests of this file in parallel processes.
-const fs::path kWork = fs::path(PRENAV_BINARY_DIR) / "test_output" /
-                       ("prenav_ins_demo_app_" + std::to_string(::getpid()));
+const fs::path kWork = prenav::testing::app_work_dir("prenav_ins_demo_app");
 
-struct Result {
-  int status = -1;
-  std::string output;
-};
+using Result = prenav::testing::AppResult;
 
 Result run(const std::string& args) {
-  fs::create_directories(kWork);
-  const fs::path log = kWork / "output.txt";
-  const std::string cmd = kApp.string() + " " + args + " > " + log.string() + " 2>&1";
-  const int raw = std::system(cmd.c_str());
-  std::ifstream f(log);
-  return Result{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1,
-                std::string(std::istreambuf_iterator<char>(f), {})};
+  return prenav::testing::run_app("prenav_ins_demo", args, kWork);
 }
 
 TEST(PrenavInsDemoApp, UnknownPresetIsBadInputAndExitsTwo) {

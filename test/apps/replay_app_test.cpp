@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "apps/app_runner.hpp"
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -18,7 +19,6 @@
 #include <sstream>
 #include <string>
 #include <sys/wait.h>
-#include <unistd.h>
 #include <utility>
 #include <vector>
 
@@ -26,26 +26,14 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace prenav;
-const fs::path kApp = fs::path(PRENAV_BINARY_DIR) / "apps" / "prenav_replay";
-// Per process: ctest runs the tests of this file in parallel processes.
-const fs::path kWork = fs::path(PRENAV_BINARY_DIR) / "test_output" /
-                       ("prenav_replay_app_" + std::to_string(::getpid()));
+const fs::path kWork = prenav::testing::app_work_dir("prenav_replay_app");
 const std::string kScenario =
     std::string(PRENAV_SOURCE_DIR) + "/config/scenarios/precontact_nav.yaml";
 
-struct Result {
-  int status = -1;
-  std::string output;
-};
+using Result = prenav::testing::AppResult;
 
 Result run(const std::string& args) {
-  fs::create_directories(kWork);
-  const fs::path log = kWork / "output.txt";
-  const std::string cmd = kApp.string() + " " + args + " > " + log.string() + " 2>&1";
-  const int raw = std::system(cmd.c_str());
-  std::ifstream f(log);
-  return Result{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1,
-                std::string(std::istreambuf_iterator<char>(f), {})};
+  return prenav::testing::run_app("prenav_replay", args, kWork);
 }
 
 std::vector<std::string> lines_of(const fs::path& p) {
@@ -73,9 +61,8 @@ fs::path dataset(const std::string& name) {
   imu.rate_hz = 100.0;
   io::DatasetWriter w(dir.string(), imu, std::nullopt);
   const double t0 = s.trajectory.t0_s;
-  filter::NominalState x0;
-  x0.wing = wing.at(t0).nav_state();
-  x0.lead = filter::lead_state_from(lead->at(t0).nav_state());
+  filter::NominalState x0 =
+      filter::nominal_from(wing.at(t0).nav_state(), lead->at(t0).nav_state());
   x0.lead.t_s = t0;
   w.write_initial_state(x0);
   w.write_truth(t0, body(wing.at(t0)), body(lead->at(t0)));

@@ -33,8 +33,7 @@ Setup make_setup(double imu_rate_hz, double filter_rate_hz) {
       dynamics::FormationSchedule::hold(dynamics::FormationPosition::kPrecontact));
   s.config.imu = ins::load_imu_preset(PRENAV_SOURCE_DIR "/config/imu/hg1700.yaml");
   s.config.filter_rate_hz = filter_rate_hz;
-  s.x0.wing = s.wing->at(0.0).nav_state();
-  s.x0.lead = filter::lead_state_from(s.lead->at(0.0).nav_state());
+  s.x0 = filter::nominal_from(s.wing->at(0.0).nav_state(), s.lead->at(0.0).nav_state());
   const double dt = 1.0 / imu_rate_hz;
   for (int k = 1; k <= static_cast<int>(10.0 * imu_rate_hz); ++k) {
     s.imu.push_back(dynamics::ideal_imu(*s.wing, k * dt, dt));

@@ -54,9 +54,7 @@ TEST(FilterAllocation, PropagateAndUpdateDoNotAllocate) {
       dynamics::FormationSchedule::hold(dynamics::FormationPosition::kPrecontact));
   FilterConfig config;
   config.imu = ins::load_imu_preset(PRENAV_SOURCE_DIR "/config/imu/hg1700.yaml");
-  NominalState x0;
-  x0.wing = wing.at(0.0).nav_state();
-  x0.lead = lead_state_from(lead->at(0.0).nav_state());
+  NominalState x0 = nominal_from(wing.at(0.0).nav_state(), lead->at(0.0).nav_state());
   // Samples and measurements prepared outside the counted window.
   ins::ImuSimulator sim(config.imu, 3);
   std::vector<ins::ImuSample> imu;

@@ -33,9 +33,7 @@ TEST(FilterEkf, OutputEqualsTruthWhenGivenTruthAndZeroNoise) {
   FilterConfig config;
   config.imu = ins::load_imu_preset(PRENAV_SOURCE_DIR "/config/imu/hg1700.yaml");
   config.lead.vx_ref_m_per_s = lc.speed_m_per_s;
-  NominalState x0;
-  x0.wing = wing.at(0.0).nav_state();
-  x0.lead = lead_state_from(lead->at(0.0).nav_state());
+  NominalState x0 = nominal_from(wing.at(0.0).nav_state(), lead->at(0.0).nav_state());
   RelativeNavFilter f(config, x0);
 
   geo::RelativePoseMeasurement z;
@@ -46,9 +44,7 @@ TEST(FilterEkf, OutputEqualsTruthWhenGivenTruthAndZeroNoise) {
     f.propagate(dynamics::ideal_imu(wing, k * 0.01, 0.01));
     if (k % 100 != 0) continue;
     const double t = k * 0.01;
-    NominalState truth;
-    truth.wing = wing.at(t).nav_state();
-    truth.lead = lead_state_from(lead->at(t).nav_state());
+    NominalState truth = nominal_from(wing.at(t).nav_state(), lead->at(t).nav_state());
     z.t_s = t;
     z.pose = relative_pose(truth.wing, truth.lead, config.camera);
     ASSERT_TRUE(f.update(z).applied);
@@ -74,9 +70,7 @@ TEST(FilterEkf, CovarianceStaysSymmetricPositiveDefinite) {
       dynamics::FormationSchedule::hold(dynamics::FormationPosition::kPrecontact));
   FilterConfig config;
   config.imu = ins::load_imu_preset(PRENAV_SOURCE_DIR "/config/imu/h764g.yaml");
-  NominalState x0;
-  x0.wing = wing.at(0.0).nav_state();
-  x0.lead = lead_state_from(lead->at(0.0).nav_state());
+  NominalState x0 = nominal_from(wing.at(0.0).nav_state(), lead->at(0.0).nav_state());
   RelativeNavFilter f(config, x0);
   geo::RelativePoseMeasurement z;
   z.R = (Vec6() << 1e-4, 1e-4, 1e-3, 1e-8, 1e-8, 1e-8).finished().asDiagonal();
@@ -108,9 +102,7 @@ TEST(FilterEkf, IteratedUpdateReachesAMeasurementFarFromThePrediction) {
   const dynamics::Formation wing(
       lead, dynamics::FormationGeometry{},
       dynamics::FormationSchedule::hold(dynamics::FormationPosition::kPrecontact));
-  NominalState truth;
-  truth.wing = wing.at(0.0).nav_state();
-  truth.lead = lead_state_from(lead->at(0.0).nav_state());
+  NominalState truth = nominal_from(wing.at(0.0).nav_state(), lead->at(0.0).nav_state());
   Vec24 dx0 = Vec24::Zero();
   dx0.segment<3>(ix::kPosL) << 10.0, -10.0, 10.0;
   dx0.segment<3>(ix::kAttL) << 5.0 * kDeg, -5.0 * kDeg, 5.0 * kDeg;

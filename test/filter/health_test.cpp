@@ -29,9 +29,7 @@ class HealthFixture : public ::testing::Test {
         dynamics::FormationSchedule::hold(dynamics::FormationPosition::kPrecontact));
     config_.imu = ins::load_imu_preset(PRENAV_SOURCE_DIR "/config/imu/hg1700.yaml");
     config_.lead.vx_ref_m_per_s = lc.speed_m_per_s;
-    NominalState x0;
-    x0.wing = wing_->at(0.0).nav_state();
-    x0.lead = lead_state_from(lead_->at(0.0).nav_state());
+    NominalState x0 = nominal_from(wing_->at(0.0).nav_state(), lead_->at(0.0).nav_state());
     filter_ = std::make_unique<RelativeNavFilter>(config_, x0);
     const double dt = config_.imu.sample_interval_s;
     const int n = static_cast<int>(std::lround(1.0 / dt));

@@ -104,9 +104,7 @@ TEST(FilterModel, ErrorDynamicsMatchFiniteDifferencesOfThePropagation) {
   const Scenario s = straight_level(45.0);
   const double t0 = 10.0;
   const double dt_imu = 0.01;
-  NominalState x0;
-  x0.wing = s.wing->at(t0).nav_state();
-  x0.lead = lead_state_from(s.lead->at(t0).nav_state());
+  NominalState x0 = nominal_from(s.wing->at(t0).nav_state(), s.lead->at(t0).nav_state());
   x0.lead.rpy_rad.x() = 2.0 * kDeg;
   x0.lead.rpy_rad.y() = 1.0 * kDeg;
   x0.lead.v_L_L += Vec3(0.3, 0.4, -0.3);

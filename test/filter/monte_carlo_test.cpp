@@ -141,8 +141,7 @@ McResult run_monte_carlo(const std::string& preset, bool updates, std::uint64_t 
   std::vector<RelativeNavSolution> truth_rel(kEpochs + 1);
   for (int e = 0; e <= kEpochs; ++e) {
     const double t = e * per_epoch * dt;
-    truth[e].wing = wing.at(t).nav_state();
-    truth[e].lead = lead_state_from(lead->at(t).nav_state());
+    truth[e] = nominal_from(wing.at(t).nav_state(), lead->at(t).nav_state());
     truth_pose[e] = relative_pose(truth[e].wing, truth[e].lead, config.camera);
     truth_rel[e] = relative_solution(truth[e]);
   }

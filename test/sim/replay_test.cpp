@@ -48,15 +48,6 @@ Scenario scenario() {
                        {std::string(PRENAV_SOURCE_DIR) + "/config"});
 }
 
-filter::NominalState truth_nominal(const dynamics::BodyTruth& wing,
-                                   const dynamics::BodyTruth& lead) {
-  filter::NominalState x;
-  x.wing = wing.nav_state();
-  x.lead = filter::lead_state_from(lead.nav_state());
-  x.lead.t_s = wing.t_s;
-  return x;
-}
-
 io::BodyState body(const dynamics::BodyTruth& b) {
   io::BodyState s;
   s.nav = b.nav_state();
@@ -101,8 +92,8 @@ SimRun simulate(const fs::path& dir) {
   io::DatasetWriter w(dir.string(), imu_info, cam);
 
   const filter::Mat24 P0 = s.filter.initial_covariance();
-  const filter::NominalState x0 =
-      w.write_initial_state(truth_nominal(wing.at(t0), lead->at(t0)), &P0);
+  const filter::NominalState x0 = w.write_initial_state(
+      filter::nominal_from(wing.at(t0).nav_state(), lead->at(t0).nav_state()), &P0);
   filter::RelativeNavFilter ekf(s.filter, x0, P0);
   filter::IntegrityMonitor monitor(s.filter.integrity);
   ins::ImuSimulator imu(s.filter.imu, 42);
@@ -124,7 +115,8 @@ SimRun simulate(const fs::path& dir) {
     ekf.propagate(w.write_imu(imu.corrupt(dynamics::ideal_imu(wing, t0 + i * dt, dt))));
     if (i % per_frame != 0) continue;
     const double t_s = ekf.nominal().wing.t_s;
-    const filter::NominalState truth = truth_nominal(wing.at(t0 + i * dt), lead->at(t0 + i * dt));
+    const filter::NominalState truth =
+        filter::nominal_from(wing.at(t0 + i * dt).nav_state(), lead->at(t0 + i * dt).nav_state());
     geo::Vec6 jitter;
     for (int k = 0; k < 6; ++k) jitter(k) = ic.jitter.sigma(k) * normal(rng);
     const geo::RelativePose pose = filter::relative_pose(truth.wing, truth.lead, s.filter.camera);
@@ -329,7 +321,7 @@ fs::path small_dataset(const std::string& name) {
                            s.filter.camera};
   io::DatasetWriter w(dir.string(), imu, cam);
   const double t0 = s.trajectory.t0_s;
-  w.write_initial_state(truth_nominal(wing.at(t0), lead->at(t0)));
+  w.write_initial_state(filter::nominal_from(wing.at(t0).nav_state(), lead->at(t0).nav_state()));
   for (int i = 1; i <= 200; ++i) {
     const double t = t0 + i * 0.01;
     w.write_imu(dynamics::ideal_imu(wing, t, 0.01));

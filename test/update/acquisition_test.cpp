@@ -17,14 +17,9 @@ using testing::kDeg;
 
 testing::TankerRig& rig() { return testing::tanker_rig(); }
 
-cv::Mat frame_at(const geo::RelativePose& truth) {
-  return rig().pyramid->levels()[0]->render({truth})[0].clone();
-}
-
+cv::Mat frame_at(const geo::RelativePose& truth) { return testing::tanker_frame(truth); }
 geo::Mat6 diag_cov(double sigma_m, double sigma_deg) {
-  geo::Vec6 s;
-  s << sigma_m, sigma_m, sigma_m, sigma_deg * kDeg, sigma_deg * kDeg, sigma_deg * kDeg;
-  return s.cwiseAbs2().asDiagonal();
+  return testing::diagonal_pose_covariance(sigma_m, sigma_deg);
 }
 
 // The lead rolled by roll_rad about its own x axis (through its origin) and moved lateral_m to

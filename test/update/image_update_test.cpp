@@ -18,34 +18,10 @@ namespace {
 
 using testing::kDeg;
 
-struct Rig {
-  render::Mesh mesh;
-  std::unique_ptr<RendererPyramid> pyramid;
-  render::RendererConfig config;
-};
-
-Rig& rig() {
-  static Rig* r = [] {
-    auto* rig = new Rig;
-    rig->mesh = render::load_model(std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
-    rig->config.camera = testing::test_camera();
-    rig->config.near_m = 1.0;
-    rig->config.far_m = 500.0;
-    rig->pyramid =
-        std::make_unique<RendererPyramid>(rig->config, rig->mesh, std::vector<int>{1, 2, 4});
-    return rig;
-  }();
-  return *r;
-}
-
-cv::Mat frame_at(const geo::RelativePose& truth) {
-  return rig().pyramid->levels()[0]->render({truth})[0].clone();
-}
-
+testing::TankerRig& rig() { return testing::tanker_rig(); }
+cv::Mat frame_at(const geo::RelativePose& truth) { return testing::tanker_frame(truth); }
 geo::Mat6 prior_covariance(double sigma_m, double sigma_deg) {
-  geo::Vec6 s;
-  s << sigma_m, sigma_m, sigma_m, sigma_deg * kDeg, sigma_deg * kDeg, sigma_deg * kDeg;
-  return s.cwiseAbs2().asDiagonal();
+  return testing::diagonal_pose_covariance(sigma_m, sigma_deg);
 }
 
 UpdateResult run(SearchKind kind, const geo::RelativePose& truth, const cv::Mat& frame,

@@ -49,7 +49,7 @@ Calibration calibrate(const geo::RelativePose& base, int n, std::uint64_t seed,
   Calibration c;
   for (int i = 0; i < n; ++i) {
     const geo::RelativePose truth = base.boxplus(draw(rng, 0.3, 0.3));
-    cv::Mat frame = rig().pyramid->levels()[0]->render({truth})[0].clone();
+    cv::Mat frame = testing::tanker_frame(truth);
     if (noise_fraction > 0.0) {  // unclipped Gaussian noise on a float copy
       cv::Mat f;
       frame.convertTo(f, CV_32F);

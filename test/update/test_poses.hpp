@@ -86,4 +86,16 @@ inline TankerRig& tanker_rig() {
   return *r;
 }
 
+/// The full-resolution frame of the rig at `truth` (a copy: tiles are views into the atlas).
+inline cv::Mat tanker_frame(const geo::RelativePose& truth) {
+  return tanker_rig().pyramid->levels()[0]->render({truth})[0].clone();
+}
+
+/// A diagonal pose covariance: sigma_m on each position axis, sigma_deg on each rotation.
+inline geo::Mat6 diagonal_pose_covariance(double sigma_m, double sigma_deg) {
+  geo::Vec6 s;
+  s << sigma_m, sigma_m, sigma_m, sigma_deg * kDeg, sigma_deg * kDeg, sigma_deg * kDeg;
+  return s.cwiseAbs2().asDiagonal();
+}
+
 }  // namespace prenav::update::testing

@@ -93,6 +93,10 @@ struct NominalState {
   LeadState lead;
 };
 
+/// The nominal state of two rigid bodies' truths (zero bias estimates), the lead stamped with
+/// the wing's time.
+NominalState nominal_from(const ins::NavState& wing, const ins::NavState& lead);
+
 /// x (+) dx: the nominal moved by an error-state vector (the feedback after an update).
 NominalState boxplus(const NominalState& x, const Vec24& dx);
 /// The dx with boxplus(estimate, dx) == truth, exactly (this is how errors are scored).
