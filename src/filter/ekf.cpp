@@ -103,9 +103,9 @@ UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
   // they differ by more than 0.1 measurement sigma (Mahalanobis in R), h is relinearised
   // there and the step solved again. A measurement far from the prediction (acquisition:
   // metres and degrees) is so not applied through the prior's linearisation alone - that
-  // leaves a second-order error that the collapsed P calls many sigmas. A tracking update
-  // passes the test at once: it is the EKF update (2.18). result's innovation, S and NIS are
-  // the prior's (the gate's, evaluate()).
+  // leaves a second-order error that the collapsed P calls many sigmas. Without the test
+  // failing the update is the EKF update (2.18). result's innovation, S and NIS are the
+  // prior's (the gate's, evaluate()).
   const NominalState x_prior = x_;
   Vec24 dx = Vec24::Zero();
   Mat6x24 Hx = measurement_jacobian(x_prior, config_.camera);

@@ -549,8 +549,8 @@ RelativePose moment_prealign(const Context& ctx, PoseRenderer& renderer, UpdateR
   const Mat6 P_inv = ctx.P.inverse();
   const Vec6 h = 0.25 * ctx.P.diagonal().cwiseSqrt();
   Vec6 D = Vec6::Zero();  // accumulated step from the prediction
-  // A wide prior may predict the tanker outside the view (10 m at 30 m range is 18 deg, the
-  // camera's half field of view is 25 deg): no moments to compare, no Jacobian. Turn the
+  // A wide prior may predict the tanker wholly outside the view (faults_initial_error.yaml,
+  // 10 m and 5 deg per axis, did in 14 of 30 runs): no moments to compare, no Jacobian. Turn the
   // prediction about the camera centre until its pivot (mid-airframe) lies on the ray
   // through the frame's silhouette centroid, range and attitude kept; the regularisation
   // below counts that move as part of the step from the prediction.

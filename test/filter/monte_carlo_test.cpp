@@ -222,10 +222,10 @@ TEST(FilterMonteCarlo, PoseSensorHg1700IsConsistent) {
 
 // The iterated update (FilterConfig::update_iterations > 1, the default) relinearises the
 // first updates, which start 5 m from the truth. Measured on these runs: the relative-pose
-// NEES and the NIS are as the EKF's (5.8 and 6.1), the 24-state NEES is lower by ~0.3 at
-// every epoch (22.3 against 22.6 time-averaged): the absolute states, unobservable from a
-// relative pose, keep the covariance of the first update while the relinearised update left
-// them nearer the truth. The 24-state NEES hovers at its lower bound (21.6) and leaves it at
+// NEES and the NIS are as the EKF's (5.8 and 6.1), the 24-state NEES is lower (22.3 against
+// 22.6 time-averaged) - in the absolute states, unobservable from a relative pose (a reading,
+// not verified: they keep the covariance of the relinearised first update while its estimate
+// moved them nearer the truth). The 24-state NEES hovers at its lower bound (21.6) and leaves it at
 // 15% of the epochs, so only its time average is asserted for it; the observable statistics
 // keep both assertions.
 TEST(FilterMonteCarlo, PoseSensorHg1700IteratedUpdateIsConsistent) {

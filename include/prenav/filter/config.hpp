@@ -76,8 +76,8 @@ struct IntegrityConfig {
 
 struct FilterConfig {
   double filter_rate_hz = 10.0;  // covariance propagation rate (the INS runs at the IMU rate)
-  // Relinearisations of a relative-pose update (iterated EKF; 1: the plain EKF update). A
-  // tracking update converges in 2; an acquisition update from metres off in 3-4.
+  // Relinearisations of a relative-pose update at most (iterated EKF; 1: the plain EKF update);
+  // it stops as soon as the update is linear to 0.1 measurement sigma (ekf.cpp).
   int update_iterations = 5;
   LeadModelConfig lead;
   ins::ImuErrorModel imu;  // wing IMU (3.1)-(3.4); scale factors are not estimated
