@@ -8,6 +8,7 @@
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/geo/earth.hpp>
 #include <prenav/geo/rotation.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/ins/imu_model.hpp>
 #include <prenav/ins/imu_simulator.hpp>
 #include <prenav/ins/strapdown.hpp>
@@ -22,10 +23,12 @@
 #include <string>
 #include <vector>
 
+using prenav::geo::kPi;
+using prenav::geo::kRadToDeg;
+
 namespace {
 
 using prenav::geo::Vec3;
-constexpr double kDegPerRad = 180.0 / M_PI;
 
 struct DriftRow {
   double t_s;
@@ -41,9 +44,9 @@ DriftRow drift(const prenav::ins::NavState& est, const prenav::dynamics::BodyTru
   const Vec3 rpy_est = prenav::geo::dcm_to_euler(C_e_n * est.C_b_e);
   const Vec3 rpy_true = prenav::geo::dcm_to_euler(C_e_n * truth.C_b_e);
   Vec3 datt = rpy_est - rpy_true;
-  datt.z() = std::remainder(datt.z(), 2.0 * M_PI);
+  datt.z() = std::remainder(datt.z(), 2.0 * kPi);
   return DriftRow{truth.t_s, C_e_n * (est.p_eb_e - truth.p_eb_e),
-                  C_e_n * (est.v_eb_e - truth.v_eb_e), datt * kDegPerRad};
+                  C_e_n * (est.v_eb_e - truth.v_eb_e), datt * kRadToDeg};
 }
 
 // Fly the wing for duration_s with one IMU grade; one row every print_every_s.

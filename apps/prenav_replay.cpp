@@ -12,10 +12,12 @@
 // error summary and its plots (scripts/plot_sim.py). Exit status: 0 done, 2 bad arguments, a
 // bad configuration or bad data under the fail policy (the message names file:line; results
 // of the data before it are written), 1 any other failure.
+#include <prenav/eval/run_log.hpp>
+#include <prenav/eval/summary.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/io/dataset.hpp>
-#include <prenav/sim/replay.hpp>
-#include <prenav/sim/summary.hpp>
+#include <prenav/replay/replay.hpp>
+#include <prenav/sim/scenario.hpp>
 
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
@@ -59,19 +61,19 @@ json number_or_null(double x) { return std::isfinite(x) ? json(x) : json(nullptr
 
 // Everything the replay knows, written whether it finished or stopped at bad data.
 // How many images ended in each status (rows without an image, "none", are left out).
-std::map<std::string, int> status_counts(const prenav::sim::ReplayResult& r) {
+std::map<std::string, int> status_counts(const prenav::replay::ReplayResult& r) {
   std::map<std::string, int> n;
-  for (const prenav::sim::RunSample& x : r.run.samples) {
-    if (x.status != "none") ++n[x.status];
+  for (const prenav::eval::RunSample& x : r.run.samples) {
+    if (x.status != prenav::nav::FrameOutcome::kNone) ++n[prenav::nav::outcome_name(x.status)];
   }
   return n;
 }
 
-void write_results(const fs::path& out, const prenav::sim::ReplayConfig& config,
-                   const prenav::io::Dataset& data, const prenav::sim::ReplayResult& r,
+void write_results(const fs::path& out, const prenav::replay::ReplayConfig& config,
+                   const prenav::io::Dataset& data, const prenav::replay::ReplayResult& r,
                    double wall_s, bool realtime, const std::string& stopped) {
-  prenav::sim::write_run_csv((out / "runs" / prenav::sim::run_file_name(0)).string(), config.name,
-                             r.run);
+  prenav::eval::write_run_csv((out / "runs" / prenav::eval::run_file_name(0)).string(), config.name,
+                              r.run);
   if (realtime) {
     // The estimates once the delayed measurements are in (the live ones went to
     // estimate_realtime_tum.txt as they were made).
@@ -81,12 +83,12 @@ void write_results(const fs::path& out, const prenav::sim::ReplayConfig& config,
     }
   }
   json j;
-  prenav::sim::RunResult with_truth;
+  prenav::eval::RunResult with_truth;
   for (std::size_t k = 0; k < r.run.samples.size(); ++k) {
     if (r.row_has_truth[k]) with_truth.samples.push_back(r.run.samples[k]);
   }
   if (!with_truth.samples.empty()) {
-    j = prenav::sim::summarize(prenav::sim::replay_info(config, data), {with_truth}, wall_s);
+    j = prenav::eval::summarize(prenav::replay::replay_info(config, data), {with_truth}, wall_s);
   } else {
     j = json::object();
     j["scenario"] = config.name;
@@ -112,7 +114,9 @@ void write_results(const fs::path& out, const prenav::sim::ReplayConfig& config,
                  {"updates_applied", r.updates_applied},
                  {"update_status", statuses},
                  {"delayed_updates", r.delayed_updates},
-                 {"max_buffered_events", r.max_buffered_events},
+                 {"max_repropagated_samples", r.max_repropagated_samples},
+                 {"frames_waited", r.waited},
+                 {"frames_dropped_busy", r.dropped_busy},
                  {"skipped", r.skipped.size()},
                  {"skipped_by_kind", kinds},
                  {"skipped_first", issues},
@@ -121,7 +125,7 @@ void write_results(const fs::path& out, const prenav::sim::ReplayConfig& config,
                    {"p95", number_or_null(quantile(r.latency_ms, 0.95))},
                    {"max", number_or_null(quantile(r.latency_ms, 1.0))}}},
                  {"stopped_at", stopped.empty() ? json(nullptr) : json(stopped)}};
-  prenav::sim::write_json((out / "summary.json").string(), j);
+  prenav::eval::write_json((out / "summary.json").string(), j);
 }
 
 }  // namespace
@@ -153,10 +157,15 @@ int main(int argc, char** argv) {
   }
 
   auto read = prenav::apps::read_config("prenav_replay", config_path, [&] {
-    return prenav::sim::read_replay_config(config_path, prenav::apps::config_dirs());
+    // A simulator scenario replays with the configuration that recorded it.
+    if (prenav::io::ConfigNode::load_file(config_path).has("scenario")) {
+      return prenav::sim::replay_config_of(
+          prenav::sim::read_scenario(config_path, prenav::apps::config_dirs()));
+    }
+    return prenav::replay::read_replay_config(config_path, prenav::apps::config_dirs());
   });
   if (!read) return kBadInput;
-  prenav::sim::ReplayConfig config = std::move(*read);
+  prenav::replay::ReplayConfig config = std::move(*read);
   config.realtime = realtime;
   if (speed) config.speed = *speed;
   if (image_delay) config.image_delay_s = *image_delay;
@@ -180,7 +189,7 @@ int main(int argc, char** argv) {
   const auto wall = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   };
-  std::unique_ptr<prenav::sim::ReplayEngine> engine;
+  std::unique_ptr<prenav::replay::ReplayEngine> engine;
   try {
     fs::create_directories(fs::path(out) / "runs");
     prenav::io::TumWriter tum(
@@ -190,16 +199,16 @@ int main(int argc, char** argv) {
       truth_tum =
           std::make_unique<prenav::io::TumWriter>((fs::path(out) / "truth_tum.txt").string());
       for (const prenav::io::TruthRecord& t : data.truth) {
-        const prenav::filter::RelativeNavSolution s = prenav::sim::truth_solution(t);
+        const prenav::filter::RelativeNavSolution s = prenav::replay::truth_solution(t);
         truth_tum->write(t.t_ns, s.p_LW_W_m, s.C_L_W);
       }
     }
     fmt::print("prenav_replay: {} ({} IMU samples, {} images{}){} -> {}\n", dataset_dir,
                data.imu_records.size(), data.images.size(),
                data.has_truth() ? ", ground truth" : "", realtime ? " in real time" : "", out);
-    engine = std::make_unique<prenav::sim::ReplayEngine>(config, data);
-    const prenav::sim::ReplayResult r =
-        engine->run([&](const prenav::sim::RunSample&, std::int64_t t_ns,
+    engine = std::make_unique<prenav::replay::ReplayEngine>(config, data);
+    const prenav::replay::ReplayResult r =
+        engine->run([&](const prenav::eval::RunSample&, std::int64_t t_ns,
                         const prenav::filter::RelativeNavSolution& est) {
           tum.write(t_ns, est.p_LW_W_m, est.C_L_W);
         });

@@ -13,13 +13,14 @@
 // 2 bad input (a config error names file:line:key), 1 a failure while running, 128 + the
 // signal number after SIGINT or SIGTERM (130, 143): the finished runs' CSVs are kept and
 // DIR/summary.json summarises them, marked "partial": true.
+#include <prenav/eval/merge.hpp>
+#include <prenav/eval/run_log.hpp>
+#include <prenav/eval/summary.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/io/dataset.hpp>
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/progress.hpp>
-#include <prenav/sim/replay.hpp>
 #include <prenav/sim/scenario.hpp>
-#include <prenav/sim/summary.hpp>
 
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
@@ -166,16 +167,16 @@ int main(int argc, char** argv) {
       return kBadInput;
     }
     try {
-      std::vector<prenav::sim::RunResult> all;
-      const json summary = prenav::sim::merge_shards(merge_dirs, &all);
+      std::vector<prenav::eval::RunResult> all;
+      const json summary = prenav::eval::merge_shards(merge_dirs, &all);
       if (out.empty()) out = "sim_out/" + summary["scenario"].get<std::string>() + "_merged";
       fs::create_directories(fs::path(out) / "runs");
       for (const auto& r : all) {
-        prenav::sim::write_run_csv(
-            (fs::path(out) / "runs" / prenav::sim::run_file_name(r.run_index)).string(),
+        prenav::eval::write_run_csv(
+            (fs::path(out) / "runs" / prenav::eval::run_file_name(r.run_index)).string(),
             summary["scenario"].get<std::string>(), r);
       }
-      prenav::sim::write_json((fs::path(out) / "summary.json").string(), summary);
+      prenav::eval::write_json((fs::path(out) / "summary.json").string(), summary);
       print_summary(summary);
       if (!no_plots) make_plots(out, plot_script);
       fmt::print("merged {} shard folders into {}\n", merge_dirs.size(), out);
@@ -207,7 +208,7 @@ int main(int argc, char** argv) {
   if (seed) scenario.seed = static_cast<std::uint64_t>(*seed);
 
   std::vector<int> indices;
-  prenav::sim::EnsembleInfo info = prenav::sim::EnsembleInfo::of(scenario);
+  prenav::eval::EnsembleInfo info = prenav::sim::ensemble_info(scenario);
   try {
     int shard = 0, shards = 1;
     if (!shard_text.empty()) {
@@ -245,13 +246,13 @@ int main(int argc, char** argv) {
     prenav::sim::ProgressBar bar(static_cast<int>(indices.size()));
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
-    const auto write_csv = [&](const prenav::sim::RunResult& r) {
-      prenav::sim::write_run_csv(
-          (fs::path(out) / "runs" / prenav::sim::run_file_name(r.run_index)).string(),
+    const auto write_csv = [&](const prenav::eval::RunResult& r) {
+      prenav::eval::write_run_csv(
+          (fs::path(out) / "runs" / prenav::eval::run_file_name(r.run_index)).string(),
           scenario.name, r);
       bar.tick();
     };
-    std::vector<prenav::sim::RunResult> results;
+    std::vector<prenav::eval::RunResult> results;
     if (!dataset_dir.empty()) {
       prenav::io::DatasetWriter writer(dataset_dir, prenav::sim::imu_sensor_info(scenario),
                                        prenav::sim::camera_sensor_info(scenario));
@@ -268,7 +269,7 @@ int main(int argc, char** argv) {
     const bool interrupted = g_interrupted.load();
     json summary;
     if (!results.empty()) {
-      summary = prenav::sim::summarize(info, results, wall_s);
+      summary = prenav::eval::summarize(info, results, wall_s);
     } else {
       summary = {{"scenario", info.scenario}, {"runs", 0}, {"wall_s", wall_s}};
     }
@@ -279,7 +280,7 @@ int main(int argc, char** argv) {
           signo == SIGINT ? "SIGINT" : (signo == SIGTERM ? "SIGTERM" : "signal");
       summary["runs_requested"] = indices.size();
     }
-    prenav::sim::write_json((fs::path(out) / "summary.json").string(), summary);
+    prenav::eval::write_json((fs::path(out) / "summary.json").string(), summary);
     if (interrupted) {
       fmt::print(stderr,
                  "\nprenav_sim: interrupted ({}): {} of {} runs finished; their CSVs and a partial "

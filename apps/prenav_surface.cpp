@@ -7,6 +7,7 @@
 // update. Writes CSV (feet and degrees, the thesis's units) and, through
 // scripts/plot_surface.py, PNG line plots and heat maps.
 #include <prenav/dynamics/formation.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/update/image_update.hpp>
@@ -24,15 +25,14 @@
 #include <string>
 #include <vector>
 
+using prenav::geo::kDegToRad;
+
 namespace {
 
 namespace fs = std::filesystem;
 using prenav::geo::Mat3;
 using prenav::geo::RelativePose;
 using prenav::geo::Vec3;
-
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
 constexpr double kFt = 0.3048;
 const std::vector<std::string> kDofs{"x", "y", "z", "roll", "pitch", "yaw"};
 
@@ -79,7 +79,7 @@ void apply(int dof, double value, Vec3& t_L, Vec3& phi_L) {
   if (dof < 3) {
     t_L(dof) += value * kFt;
   } else {
-    phi_L(dof - 3) += value * kDeg;
+    phi_L(dof - 3) += value * kDegToRad;
   }
 }
 
@@ -239,7 +239,7 @@ int main(int argc, char** argv) {
     for (const Job& job : jobs) {
       const RelativePose truth = camera_pose(
           nozzle + (job.position == "precontact" ? Vec3(-20.0, 0.0, 6.0) : Vec3(-15.0, 0.0, 3.0)),
-          28.0 * kDeg);
+          28.0 * kDegToRad);
       prenav::vision::MetricConfig metric = ucfg.metric;
       metric.metric = job.metric;
       const cv::Mat frame = renderer.render({truth}).tile(0).clone();

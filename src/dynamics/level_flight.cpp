@@ -1,5 +1,6 @@
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/geo/earth.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/geo/wgs84.hpp>
 
 #include <fmt/format.h>
@@ -7,6 +8,8 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+
+using prenav::geo::kDegToRad;
 
 namespace prenav::dynamics {
 
@@ -35,7 +38,7 @@ Radii radii(double lat_rad) {
 }  // namespace
 
 LevelFlight::LevelFlight(const LevelFlightConfig& config) : config_(config) {
-  const double deg = kRadPerDeg;
+  const double deg = kDegToRad;
   if (!(config.speed_m_per_s > 0.0) || !std::isfinite(config.speed_m_per_s)) {
     throw std::invalid_argument(
         fmt::format("LevelFlight: speed must be > 0, got {} m/s", config.speed_m_per_s));

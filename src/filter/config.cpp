@@ -1,4 +1,5 @@
 #include <prenav/filter/config.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/io/config.hpp>
 
 #include <fmt/format.h>
@@ -7,11 +8,11 @@
 #include <stdexcept>
 #include <string>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::filter {
 
-namespace {
-constexpr double kRadPerDeg = 3.14159265358979323846 / 180.0;
-}  // namespace
+namespace {}  // namespace
 
 Mat24 FilterConfig::initial_covariance() const {
   const InitialUncertainty& u = initial;
@@ -94,7 +95,7 @@ FilterConfig load_filter_config(const io::ConfigNode& node,
   if (rpy_deg.cwiseAbs().maxCoeff() > 360.0) {
     cam.fail("boresight_rpy_deg", "angles in degrees, each within +/-360");
   }
-  c.camera = CameraMount::from_boresight_rpy(lever, rpy_deg * kRadPerDeg);
+  c.camera = CameraMount::from_boresight_rpy(lever, rpy_deg * kDegToRad);
   cam.finish();
 
   const io::ConfigNode lead = node.child("lead_model");
@@ -105,9 +106,9 @@ FilterConfig load_filter_config(const io::ConfigNode& node,
   m.psd_vy_m2_per_s3 = lead.get_nonnegative("psd_vy_m2_per_s3");
   m.psd_vz_m2_per_s3 = lead.get_nonnegative("psd_vz_m2_per_s3");
   m.tau_roll_s = lead.get_positive("tau_roll_s");
-  m.sigma_roll_rad = lead.get_in_range("sigma_roll_deg", 0.0, 90.0) * kRadPerDeg;
+  m.sigma_roll_rad = lead.get_in_range("sigma_roll_deg", 0.0, 90.0) * kDegToRad;
   m.tau_pitch_s = lead.get_positive("tau_pitch_s");
-  m.sigma_pitch_rad = lead.get_in_range("sigma_pitch_deg", 0.0, 90.0) * kRadPerDeg;
+  m.sigma_pitch_rad = lead.get_in_range("sigma_pitch_deg", 0.0, 90.0) * kDegToRad;
   // Gravity on Earth: 9.78 (equator) to 9.83 (poles) at sea level, 9.72 at 30 km.
   m.g_m_per_s2 = lead.get_in_range("g_m_per_s2", 9.7, 9.9);
   lead.finish();
@@ -121,8 +122,8 @@ FilterConfig load_filter_config(const io::ConfigNode& node,
   if (u.velocity_m_per_s > 100.0) {
     init.fail("velocity_m_per_s", fmt::format("must be <= 100 m/s, got {}", u.velocity_m_per_s));
   }
-  u.roll_pitch_rad = init.get_in_range("roll_pitch_deg", 1e-9, 90.0) * kRadPerDeg;
-  u.heading_rad = init.get_in_range("heading_deg", 1e-9, 180.0) * kRadPerDeg;
+  u.roll_pitch_rad = init.get_in_range("roll_pitch_deg", 1e-9, 90.0) * kDegToRad;
+  u.heading_rad = init.get_in_range("heading_deg", 1e-9, 180.0) * kDegToRad;
   init.finish();
 
   // Absent: the defaults (has() still lets finish() suggest it for "integrty").

@@ -166,6 +166,28 @@ UpdateResult RelativeNavFilter::evaluate(const geo::RelativePoseMeasurement& z) 
   return result;
 }
 
+void RelativeNavFilter::snapshot(Snapshot& out) const {
+  out.x = x_;
+  out.ins_history = ins_.history();
+  out.P = P_;
+  out.pending_dt_s = pending_dt_s_;
+  out.dv_n_sum = dv_n_sum_;
+  out.C_e_n = C_e_n_;
+  out.covariance_repairs = covariance_repairs_;
+  out.covariance_finite = covariance_finite_;
+}
+
+void RelativeNavFilter::restore(const Snapshot& s) {
+  x_ = s.x;
+  ins_.restore(s.x.wing, s.ins_history);
+  P_ = s.P;
+  pending_dt_s_ = s.pending_dt_s;
+  dv_n_sum_ = s.dv_n_sum;
+  C_e_n_ = s.C_e_n;
+  covariance_repairs_ = s.covariance_repairs;
+  covariance_finite_ = s.covariance_finite;
+}
+
 void RelativeNavFilter::inflate_covariance(double factor) {
   if (!(factor >= 1.0)) return;  // never shrink: that would be overconfidence by fiat
   P_ *= factor;

@@ -7,19 +7,7 @@
 
 namespace prenav::filter {
 
-const char* health_name(UpdateHealth h) {
-  switch (h) {
-    case UpdateHealth::kAccepted:
-      return "accepted";
-    case UpdateHealth::kGated:
-      return "gated";
-    case UpdateHealth::kNoTarget:
-      return "no_target";
-    case UpdateHealth::kSearchFailed:
-      return "search_failed";
-  }
-  return "unknown";
-}
+const char* health_name(UpdateHealth h) { return io::name_of(kUpdateHealthNames, h); }
 
 HealthCounts& HealthCounts::operator+=(const HealthCounts& o) {
   accepted += o.accepted;

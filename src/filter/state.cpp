@@ -1,7 +1,10 @@
 #include <prenav/filter/state.hpp>
 #include <prenav/geo/earth.hpp>
+#include <prenav/geo/units.hpp>
 
 #include <cmath>
+
+using prenav::geo::kPi;
 
 namespace prenav::filter {
 
@@ -65,7 +68,6 @@ Mat3 ned_rotation_per_metre(const Vec3& p_e) {
 }
 
 double wrap_pi(double a) {
-  constexpr double kPi = 3.14159265358979323846;
   a = std::remainder(a, 2.0 * kPi);
   return a <= -kPi ? a + 2.0 * kPi : a;
 }
@@ -213,6 +215,31 @@ Mat6x24 relative_jacobian_n(const NominalState& x) {
   J.block<3, 3>(3, ix::kPosW) = -T_W;
   J.block<3, 3>(3, ix::kPosL) = g.M * g.T_L * g.M.transpose();
   J.block<3, 3>(3, ix::kAttL) = g.M * g.E_L;
+  return J;
+}
+
+Vec3 relative_velocity_W(const NominalState& x) {
+  return x.wing.C_b_e.transpose() * (x.lead.v_L_e() - x.wing.v_eb_e);
+}
+
+Eigen::Matrix<double, 3, kStateDim> relative_velocity_jacobian_W(const NominalState& x) {
+  // v = C_e^W exp([psi^e x]) (C_nL_e exp([T dp_L^nL x]) exp([E eps x]) C_L^nL v_L^L
+  //                            - v_W^e - C_n_e dv_W) + C_L^W dv_L (to first order), so with
+  // u = v_L - v_W and v_L, both resolved in n, and v_L^nL in nL:
+  //   dv = -C_n^W dv_W - C_n^W [u^n x] psi + C_L^W dv_L
+  //        - C_n^W M [v_L^nL x] (T M^T dp_L + E eps)
+  const Geometry g = geometry(x);
+  const Vec3 v_L_e = x.lead.v_L_e();
+  const Vec3 u_n = g.C_n_e.transpose() * (v_L_e - x.wing.v_eb_e);
+  const Vec3 v_L_nL = g.C_nL_e.transpose() * v_L_e;
+  const Mat3 C_L_W = x.wing.C_b_e.transpose() * x.lead.C_L_e();
+  const Mat3 V = -g.C_n_W * g.M * geo::skew(v_L_nL);
+  Eigen::Matrix<double, 3, kStateDim> J = Eigen::Matrix<double, 3, kStateDim>::Zero();
+  J.block<3, 3>(0, ix::kVelW) = -g.C_n_W;
+  J.block<3, 3>(0, ix::kAttW) = -g.C_n_W * geo::skew(u_n);
+  J.block<3, 3>(0, ix::kVelL) = C_L_W;
+  J.block<3, 3>(0, ix::kPosL) = V * g.T_L * g.M.transpose();
+  J.block<3, 3>(0, ix::kAttL) = V * g.E_L;
   return J;
 }
 

@@ -1,8 +1,11 @@
 #include <prenav/geo/rotation.hpp>
+#include <prenav/geo/units.hpp>
 
 #include <Eigen/SVD>
 
 #include <cmath>
+
+using prenav::geo::kPi;
 
 namespace prenav::geo {
 
@@ -43,7 +46,7 @@ Vec3 log_so3(const Mat3& C) {
     // theta/sin(theta) = 1 + theta^2/6 + O(theta^4).
     return 0.5 * (1.0 + theta * theta / 6.0) * w;
   }
-  if (theta < M_PI - 1e-3) {
+  if (theta < kPi - 1e-3) {
     return 0.5 * theta / sin_theta * w;
   }
   // Near pi the antisymmetric part vanishes: take the axis from the symmetric part,

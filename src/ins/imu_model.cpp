@@ -1,3 +1,4 @@
+#include <prenav/geo/units.hpp>
 #include <prenav/ins/imu_model.hpp>
 
 #include <fmt/format.h>
@@ -7,12 +8,11 @@
 #include <set>
 #include <stdexcept>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::ins {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegToRad = kPi / 180.0;
 constexpr double kHourToSecond = 3600.0;
 constexpr double kSqrtHourToSqrtSecond = 60.0;  // sqrt(3600 s)
 

@@ -260,6 +260,27 @@ int ConfigNode::get_int_in_range(const std::string& key, int lo, int hi) const {
   return x;
 }
 
+double ConfigNode::get_nonnegative_or(const std::string& key, double fallback) const {
+  used_->insert(key);
+  return has(key) ? get_nonnegative(key) : fallback;
+}
+
+double ConfigNode::get_positive_or(const std::string& key, double fallback) const {
+  used_->insert(key);
+  return has(key) ? get_positive(key) : fallback;
+}
+
+double ConfigNode::get_in_range_or(const std::string& key, double lo, double hi,
+                                   double fallback) const {
+  used_->insert(key);
+  return has(key) ? get_in_range(key, lo, hi) : fallback;
+}
+
+int ConfigNode::get_int_in_range_or(const std::string& key, int lo, int hi, int fallback) const {
+  used_->insert(key);
+  return has(key) ? get_int_in_range(key, lo, hi) : fallback;
+}
+
 std::string ConfigNode::get_choice(const std::string& key,
                                    const std::vector<std::string>& choices) const {
   std::string s = get_string(key);
@@ -296,6 +317,18 @@ Eigen::VectorXd ConfigNode::get_vector(const std::string& key, int n) const {
 }
 
 Eigen::Vector3d ConfigNode::get_vec3(const std::string& key) const { return get_vector(key, 3); }
+
+Eigen::VectorXd ConfigNode::get_vector_or(const std::string& key, int n,
+                                          const Eigen::VectorXd& fallback) const {
+  used_->insert(key);
+  return has(key) ? get_vector(key, n) : fallback;
+}
+
+Eigen::Vector3d ConfigNode::get_vec3_or(const std::string& key,
+                                        const Eigen::Vector3d& fallback) const {
+  used_->insert(key);
+  return has(key) ? get_vec3(key) : fallback;
+}
 
 void ConfigNode::finish() const {
   const std::vector<std::string> all = keys();

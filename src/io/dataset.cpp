@@ -427,12 +427,10 @@ constexpr const char* kTruthHeader =
 
 // ---- issues ---------------------------------------------------------------------------------
 
-const char* policy_name(BadInputPolicy p) { return p == BadInputPolicy::kFail ? "fail" : "skip"; }
+const char* policy_name(BadInputPolicy p) { return name_of(kBadInputPolicyNames, p); }
 
 BadInputPolicy policy_from_name(const std::string& name) {
-  if (name == "fail") return BadInputPolicy::kFail;
-  if (name == "skip") return BadInputPolicy::kSkip;
-  throw std::invalid_argument("bad-input policy must be fail or skip, got '" + name + "'");
+  return parse_name(kBadInputPolicyNames, name, "bad-input policy");
 }
 
 std::string DataIssue::text() const {

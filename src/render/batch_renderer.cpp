@@ -22,10 +22,9 @@ RendererConfig RendererConfig::from_config(const io::ConfigNode& node) {
   c.camera = CameraIntrinsics::from_config(node.child("camera"));
   c.downscale = node.get_int_or("downscale", c.downscale);
   if (c.downscale < 1) node.fail("downscale", "must be >= 1");
-  c.platform = egl_platform_from_string(
-      node.get_choice_or("platform", {"auto", "surfaceless", "device"}, "auto"));
-  if (node.has("near_m")) c.near_m = node.get_positive("near_m");
-  if (node.has("far_m")) c.far_m = node.get_positive("far_m");
+  c.platform = node.get_enum_or("platform", kEglPlatformNames, c.platform);
+  c.near_m = node.get_positive_or("near_m", c.near_m);
+  c.far_m = node.get_positive_or("far_m", c.far_m);
   if (c.far_m <= c.near_m) node.fail("far_m", "must be > near_m");
   c.shader_dir = node.get_string_or("shader_dir", "");
   c.max_tiles = node.get_int_or("max_tiles", c.max_tiles);

@@ -76,24 +76,10 @@ const char* egl_error_name(int code) {
 }
 
 EglPlatform egl_platform_from_string(const std::string& word) {
-  if (word == "auto") return EglPlatform::Auto;
-  if (word == "surfaceless") return EglPlatform::Surfaceless;
-  if (word == "device") return EglPlatform::Device;
-  throw std::invalid_argument("EGL platform must be auto, surfaceless or device, got '" + word +
-                              "'");
+  return io::parse_name(kEglPlatformNames, word, "EGL platform");
 }
 
-const char* to_string(EglPlatform platform) {
-  switch (platform) {
-    case EglPlatform::Auto:
-      return "auto";
-    case EglPlatform::Surfaceless:
-      return "surfaceless";
-    case EglPlatform::Device:
-      return "device";
-  }
-  return "?";
-}
+const char* to_string(EglPlatform platform) { return io::name_of(kEglPlatformNames, platform); }
 
 // One initialised EGLDisplay shared by every context on it: eglInitialize is reference-free in
 // EGL, so eglTerminate must wait for the last user.

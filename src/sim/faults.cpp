@@ -10,28 +10,8 @@
 
 namespace prenav::sim {
 
-const char* fault_name(FrameFault f) {
-  switch (f) {
-    case FrameFault::kNone:
-      return "none";
-    case FrameFault::kBlank:
-      return "blank";
-    case FrameFault::kOccluded:
-      return "occluded";
-    case FrameFault::kStale:
-      return "stale";
-    case FrameFault::kDropout:
-      return "dropout";
-  }
-  return "?";
-}
-
 FrameFault fault_from_name(const std::string& name) {
-  for (FrameFault f : {FrameFault::kNone, FrameFault::kBlank, FrameFault::kOccluded,
-                       FrameFault::kStale, FrameFault::kDropout}) {
-    if (name == fault_name(f)) return f;
-  }
-  throw std::invalid_argument("unknown frame fault '" + name + "'");
+  return io::parse_name(eval::kFrameFaultNames, name, "frame fault");
 }
 
 namespace {
@@ -71,8 +51,8 @@ FaultConfig read_fault_config(const io::ConfigNode& node, double duration_s) {
   if (node.has("occlusion")) {
     const io::ConfigNode o = node.child("occlusion");
     c.occlusion_probability = read_probability(o);
-    const bool boom = o.get_choice_or("kind", {"glare", "boom"}, "glare") == "boom";
-    c.occluder = boom ? FaultConfig::Occluder::kBoom : FaultConfig::Occluder::kGlare;
+    c.occluder = o.get_enum_or("kind", kOccluderNames, c.occluder);
+    const bool boom = c.occluder == FaultConfig::Occluder::kBoom;
     c.occlusion_size_px = o.get_double_or("size_px", boom ? 30.0 : 60.0);
     if (!(c.occlusion_size_px >= 1.0 && c.occlusion_size_px <= 4096.0)) {
       o.fail("size_px", fmt::format("must be in [1, 4096] px, got {}", c.occlusion_size_px));

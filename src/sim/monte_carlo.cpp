@@ -1,17 +1,13 @@
 #include <prenav/dynamics/formation.hpp>
 #include <prenav/dynamics/level_flight.hpp>
-#include <prenav/filter/ekf.hpp>
-#include <prenav/filter/health.hpp>
 #include <prenav/filter/state.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/ins/imu_simulator.hpp>
 #include <prenav/io/dataset.hpp>
+#include <prenav/nav/navigator.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/render/model.hpp>
 #include <prenav/sim/monte_carlo.hpp>
-#include <prenav/update/health.hpp>
-#include <prenav/update/image_update.hpp>
-#include <prenav/update/pose_renderer.hpp>
-#include <prenav/vision/frame_history.hpp>
 
 #include <Eigen/Cholesky>
 #include <opencv2/imgproc.hpp>
@@ -30,8 +26,11 @@
 namespace prenav::sim {
 
 namespace {
+using eval::FrameFault;
+using eval::RunResult;
+using eval::RunSample;
+using nav::FrameOutcome;
 
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::uint64_t splitmix64(std::uint64_t x) {
@@ -52,13 +51,22 @@ std::uint64_t stream_seed(std::uint64_t run_seed, Stream s) {
   return splitmix64(run_seed ^ (s << 56));
 }
 
-double wrap_deg(double a) {
-  a = std::fmod(a + 180.0, 360.0);
-  if (a < 0.0) a += 360.0;
-  return a - 180.0;
-}
-
 }  // namespace
+
+eval::EnsembleInfo ensemble_info(const Scenario& s) {
+  eval::EnsembleInfo i;
+  i.scenario = s.name;
+  i.description = s.description;
+  i.sensor = sensor_name(s.sensor);
+  i.imu = s.filter.imu.name;
+  i.runs_total = s.runs;
+  i.seed = s.seed;
+  i.duration_s = s.duration_s;
+  i.sensor_rate_hz = s.sensor == SensorKind::kNone ? 0.0 : s.sensor_rate_hz;
+  if (s.faults.image_dropout.duration_s > 0.0)
+    i.image_dropout_end_s = s.faults.image_dropout.end_s();
+  return i;
+}
 
 std::uint64_t run_seed(std::uint64_t seed, int run_index) {
   return splitmix64(splitmix64(seed) ^ static_cast<std::uint64_t>(run_index));
@@ -140,8 +148,8 @@ struct MonteCarlo::Meshes {
 class SensorRig {
  public:
   SensorRig(const ImageSensorConfig& c, const render::Mesh& predicted, const render::Mesh& truth)
-      : pyramid_(c.renderer, predicted, c.update.required_downscales()),
-        updater_(c.update, pyramid_.levels()) {
+      : measurer_(nav::make_image_measurer(navigator_image_config(c),
+                                           std::make_shared<const render::Mesh>(predicted))) {
     render::RendererConfig tc = c.renderer;
     tc.downscale = 1;
     tc.max_tiles = 1;
@@ -150,11 +158,10 @@ class SensorRig {
   cv::Mat render_truth(const geo::RelativePose& pose) {
     return truth_renderer_->render({pose}).tile(0).clone();
   }
-  update::ImageUpdater& updater() { return updater_; }
+  nav::FrameMeasurer* measurer() { return measurer_.get(); }
 
  private:
-  update::RendererPyramid pyramid_;
-  update::ImageUpdater updater_;
+  std::unique_ptr<nav::FrameMeasurer> measurer_;
   std::unique_ptr<render::BatchRenderer> truth_renderer_;
 };
 
@@ -230,14 +237,13 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
   filter::NominalState x0 = filter::boxplus(T.initial, -dx0);
   // Recording: the estimate starts from the initial state as the dataset holds it.
   if (dataset != nullptr) x0 = dataset->write_initial_state(x0, &P0);
-  filter::RelativeNavFilter ekf(s.filter, x0, P0);
+  nav::RelativeNavigator nav(navigator_config(s), x0, P0, {},
+                             rig != nullptr ? rig->measurer() : nullptr);
   ins::ImuSimulator imu(s.filter.imu, stream_seed(out.run_seed, kImuStream));
   std::mt19937_64 sensor_rng(stream_seed(out.run_seed, kSensorStream));
   // Faults draw from their own stream: a scenario without faults is unchanged by them.
   std::mt19937_64 fault_rng(stream_seed(out.run_seed, kFaultStream));
   const FaultConfig& faults = s.faults;
-  filter::IntegrityMonitor monitor(s.filter.integrity);
-  vision::FrameHistory frames(s.filter.integrity.repeated_frame_window_s);
   // The frames delivered in the last stale_age_s (+ a frame period): a stale frame is a stuck
   // buffer delivering one of them again.
   std::deque<std::pair<double, cv::Mat>> delivered;
@@ -271,20 +277,19 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
       }
       // Recording: the estimator sees the sample the replay will rebuild from the dataset.
       if (dataset != nullptr) sample = dataset->write_imu(sample);
-      ekf.propagate(sample);
+      nav.feed_imu(sample);
     }
-    RunSample row;
-    row.nis = kNaN;
-    row.latency_ms = kNaN;
+    FrameOutcome status = FrameOutcome::kNone;
+    FrameFault fault = FrameFault::kNone;
+    double nis = kNaN;
+    double latency_ms = kNaN;
     if (ep.sensor) {
-      const double t_s = ekf.nominal().wing.t_s;
-      FrameFault fault =
-          faults.any() ? draw_frame_fault(faults, t_s - T.t0_s, fault_rng) : FrameFault::kNone;
+      const double t_s = nav.filter().nominal().wing.t_s;
+      fault = faults.any() ? draw_frame_fault(faults, t_s - T.t0_s, fault_rng) : FrameFault::kNone;
       // A pose sensor has no pixels to occlude.
       if (fault == FrameFault::kOccluded && s.sensor == SensorKind::kSynthetic) {
         fault = FrameFault::kNone;
       }
-      row.fault = fault_name(fault);
       // A stale frame shows the pose of age_s earlier (the latest epoch at or before then).
       std::size_t pose_epoch = e;
       if (fault == FrameFault::kStale) {
@@ -293,24 +298,24 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
       }
       const geo::RelativePose& truth_pose = T.pose[pose_epoch];
       const auto start = std::chrono::steady_clock::now();
-      geo::RelativePoseMeasurement z;
-      bool have = false;
       if (fault == FrameFault::kDropout) {
-        row.status = "dropout";  // no frame: nothing attempted
+        status = FrameOutcome::kDropout;  // no frame: nothing attempted
       } else if (s.sensor == SensorKind::kSynthetic && fault == FrameFault::kBlank) {
-        row.status = update::status_name(update::UpdateStatus::kNoTarget);
-        monitor.record(filter::UpdateHealth::kNoTarget);
+        status = FrameOutcome::kNoTarget;
+        nav.note_missed_measurement(status);
       } else if (s.sensor == SensorKind::kSynthetic) {
+        geo::RelativePoseMeasurement z;
         z.t_s = t_s;
         z.pose = truth_pose.boxplus(draw6(s.synthetic.sigma));
         z.R = s.synthetic.sigma.cwiseAbs2().asDiagonal();
-        have = true;
-        row.status = "ok";
+        const nav::FrameReport r = nav.feed_pose(z);
+        status = r.outcome;
+        if (status == FrameOutcome::kAccepted) nis = r.nis;
+        latency_ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                .count();
       } else {
         const ImageSensorConfig& ic = s.image;
-        const geo::RelativePose predicted = ekf.predicted_measurement();
-        // Re-acquiring after K rejections: the search's perturbations widen.
-        const geo::Mat6 prior = ekf.measurement_covariance_prior() * monitor.prior_inflation();
         const geo::Vec6 jitter = draw6(ic.jitter.sigma);
         cv::Mat frame;
         // A stale frame: the frame delivered age_s earlier, again, bit for bit (a stuck
@@ -345,68 +350,26 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
           delivered.emplace_back(t_s, frame.clone());
           while (delivered.front().first < t_s - keep_s) delivered.pop_front();
         }
-        const auto measure_start = std::chrono::steady_clock::now();
-        if (frames.repeated(frame, t_s)) {
-          // Nothing new to measure: refused before the search (vision/frame_history.hpp).
-          row.status = "repeated_frame";
-          monitor.record(filter::UpdateHealth::kGated);
-        } else {
-          update::UpdateResult r = rig->updater().update(predicted, prior, frame, t_s);
-          row.status = update::status_name(r.status);
-          if (r.ok()) {
-            z = r.measurement;
-            if (ic.jitter.add_to_R) z.R.diagonal() += ic.jitter.sigma.cwiseAbs2();
-            have = true;
-          } else {
-            monitor.record(update::health_of(r.status));
-          }
-        }
-        row.latency_ms = std::chrono::duration<double, std::milli>(
-                             std::chrono::steady_clock::now() - measure_start)
-                             .count();
-      }
-      if (have) {
-        // The NIS gate (filter/health.hpp) decides; a refused measurement changes nothing.
-        filter::UpdateResult u;
-        if (monitor.update(ekf, z, &u) == filter::UpdateHealth::kAccepted) {
-          row.nis = u.nis;
-        } else {
-          row.status = "gated";
-        }
-      }
-      if (s.sensor == SensorKind::kSynthetic) {
-        row.latency_ms =
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                .count();
+        const nav::FrameReport r = nav.feed_frame(t_s, frame);
+        status = r.outcome;
+        if (status == FrameOutcome::kAccepted) nis = r.nis;
+        latency_ms = r.latency_s * 1e3;
       }
     }
     // Recording: truth at every epoch, so the replay logs (and steps its covariance at) the
     // same epochs.
     if (dataset != nullptr) {
-      dataset->write_truth(ekf.nominal().wing.t_s, T.nominal[e], imu.gyro_bias_rad_per_s(),
+      dataset->write_truth(nav.filter().nominal().wing.t_s, T.nominal[e], imu.gyro_bias_rad_per_s(),
                            imu.accel_bias_m_per_s2());
     }
-    ekf.propagate_covariance();  // the logged covariance is that of the logged time
-    const filter::RelativeNavSolution est = ekf.state();
-    const filter::RelativeNavSolution& tru = T.solution[e];
-    const geo::Vec6 err = filter::relative_error_W(tru, est);
-    row.t_s = est.t_s;
-    row.truth_p_W_m = tru.p_LW_W_m;
-    row.est_p_W_m = est.p_LW_W_m;
-    // Relative attitude: roll/pitch/yaw of C_L_W (the lead's attitude seen from the wing; the
-    // absolute attitudes are not observable from relative updates, their difference is).
-    row.truth_rpy_deg = geo::dcm_to_euler(tru.C_L_W) * kRadToDeg;
-    row.est_rpy_deg = geo::dcm_to_euler(est.C_L_W) * kRadToDeg;
-    row.err_p_W_m = err.head<3>();
-    row.err_att_W_deg = err.tail<3>() * kRadToDeg;
-    row.sigma_p_W_m = est.cov_W.diagonal().head<3>().cwiseSqrt();
-    row.sigma_att_W_deg = est.cov_W.diagonal().tail<3>().cwiseSqrt() * kRadToDeg;
-    row.res_p_n_m = est.p_LW_n_m - tru.p_LW_n_m;
-    for (int k = 0; k < 3; ++k)
-      row.res_rpy_deg(k) = wrap_deg(row.est_rpy_deg(k) - row.truth_rpy_deg(k));
-    const Eigen::LDLT<geo::Mat6> ldlt(est.cov_W);
-    row.nees = err.dot(ldlt.solve(err));
-    out.samples.push_back(std::move(row));
+    // The logged covariance is that of the logged time.
+    const nav::Solution est = nav.solution(nav::CovarianceAt::kNow);
+    RunSample row = eval::make_row(est.relative, &T.solution[e]);
+    row.status = status;
+    row.fault = fault;
+    row.nis = nis;
+    row.latency_ms = latency_ms;
+    out.samples.push_back(row);
   }
   return out;
 }

@@ -1,16 +1,18 @@
+#include <prenav/geo/units.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/sim/scenario.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+
+using prenav::geo::kDegToRad;
 
 namespace prenav::sim {
 
 namespace fs = std::filesystem;
 
 namespace {
-
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 // A 3-vector of non-negative numbers (sigmas), when present.
 geo::Vec3 sigma3_or(const io::ConfigNode& node, const std::string& key, const geo::Vec3& fallback,
@@ -35,16 +37,51 @@ std::string model_path(const io::ConfigNode& node, const std::string& key,
 
 }  // namespace
 
-const char* sensor_name(SensorKind kind) {
-  switch (kind) {
-    case SensorKind::kNone:
-      return "none";
-    case SensorKind::kSynthetic:
-      return "synthetic";
-    case SensorKind::kImage:
-      return "image";
-  }
-  return "?";
+const char* sensor_name(SensorKind kind) { return io::name_of(kSensorNames, kind); }
+
+nav::ImageConfig navigator_image_config(const ImageSensorConfig& c) {
+  nav::ImageConfig i;
+  i.model_path = c.model_path;
+  i.renderer = c.renderer;
+  i.update = c.update;
+  if (c.jitter.add_to_R) i.extra_R_sigma = c.jitter.sigma;
+  return i;
+}
+
+nav::NavigatorConfig navigator_config(const Scenario& s) {
+  nav::NavigatorConfig c;
+  c.filter = s.filter;
+  c.mode = nav::WorkerMode::kSynchronous;
+  c.has_image = s.sensor == SensorKind::kImage;
+  if (c.has_image) c.image = navigator_image_config(s.image);
+  // A frame every epoch of the sensor rate, a log mark every log epoch.
+  c.max_frame_rate_hz = std::max({c.max_frame_rate_hz, s.sensor_rate_hz, s.log_rate_hz});
+  return c;
+}
+
+replay::ReplayConfig replay_config_of(const Scenario& s) {
+  replay::ReplayConfig c;
+  c.name = s.name;
+  c.navigator = navigator_config(s);
+  return c;
+}
+
+io::ImuSensorInfo imu_sensor_info(const Scenario& s) {
+  const ins::ImuErrorModel& m = s.filter.imu;
+  io::ImuSensorInfo i;
+  i.rate_hz = 1.0 / m.sample_interval_s;
+  i.preset = m.name;
+  // Kalibr's white-noise densities are the random walks; its random walks the bias drives.
+  i.gyroscope_noise_density = m.gyro_arw_rad_per_sqrt_s;
+  i.gyroscope_random_walk = std::sqrt(m.gyro_bias_driving_psd());
+  i.accelerometer_noise_density = m.accel_vrw_m_per_s_per_sqrt_s;
+  i.accelerometer_random_walk = std::sqrt(m.accel_bias_driving_psd());
+  return i;
+}
+
+std::optional<io::CameraSensorInfo> camera_sensor_info(const Scenario& s) {
+  if (s.sensor != SensorKind::kImage) return std::nullopt;
+  return io::CameraSensorInfo{s.sensor_rate_hz, s.image.renderer.camera, s.filter.camera};
 }
 
 long epoch_step(long k, double rate_hz, double imu_dt_s) {
@@ -91,7 +128,7 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     s.initial_error.lead_position_ned_sigma_m =
         sigma3_or(ie, "lead_position_ned_sigma_m", geo::Vec3::Zero(), 1.0);
     s.initial_error.lead_rpy_sigma_rad =
-        sigma3_or(ie, "lead_rpy_sigma_deg", geo::Vec3::Zero(), kDeg);
+        sigma3_or(ie, "lead_rpy_sigma_deg", geo::Vec3::Zero(), kDegToRad);
     s.initial_error.enlarge_covariance = ie.get_bool_or("enlarge_covariance", true);
     ie.finish();
   }
@@ -103,11 +140,8 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
   }
 
   const io::ConfigNode sensor = root.child("sensor");
-  const std::string type = sensor.get_choice("type", {"image", "synthetic", "none"});
-  s.sensor = type == "image"       ? SensorKind::kImage
-             : type == "synthetic" ? SensorKind::kSynthetic
-                                   : SensorKind::kNone;
-  if (sensor.has("rate_hz")) s.sensor_rate_hz = sensor.get_in_range("rate_hz", 1e-3, 100.0);
+  s.sensor = sensor.get_enum("type", kSensorNames);
+  s.sensor_rate_hz = sensor.get_in_range_or("rate_hz", 1e-3, 100.0, s.sensor_rate_hz);
   if (s.sensor != SensorKind::kNone && s.sensor_rate_hz * s.filter.imu.sample_interval_s > 0.5) {
     sensor.fail("rate_hz", "must be below half the IMU rate");
   }
@@ -118,7 +152,7 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     s.synthetic.sigma.head<3>() =
         sigma3_or(syn, "sigma_position_m", s.synthetic.sigma.head<3>(), 1.0);
     s.synthetic.sigma.tail<3>() =
-        sigma3_or(syn, "sigma_attitude_deg", s.synthetic.sigma.tail<3>() / kDeg, kDeg);
+        sigma3_or(syn, "sigma_attitude_deg", s.synthetic.sigma.tail<3>() / kDegToRad, kDegToRad);
     if ((s.synthetic.sigma.array() <= 0.0).any()) {
       syn.fail("sigma_position_m", "every sigma must be > 0 (R must be positive definite)");
     }
@@ -139,12 +173,12 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     if (img.has("jitter")) {
       const io::ConfigNode j = img.child("jitter");
       c.jitter.sigma.head<3>() = sigma3_or(j, "sigma_position_m", geo::Vec3::Zero(), 1.0);
-      c.jitter.sigma.tail<3>() = sigma3_or(j, "sigma_attitude_deg", geo::Vec3::Zero(), kDeg);
+      c.jitter.sigma.tail<3>() = sigma3_or(j, "sigma_attitude_deg", geo::Vec3::Zero(), kDegToRad);
       c.jitter.add_to_R = j.get_bool_or("add_to_R", true);
       j.finish();
     }
-    if (img.has("noise_sigma")) c.noise_sigma = img.get_in_range("noise_sigma", 0.0, 128.0);
-    if (img.has("blur_sigma_px")) c.blur_sigma_px = img.get_in_range("blur_sigma_px", 0.0, 50.0);
+    c.noise_sigma = img.get_in_range_or("noise_sigma", 0.0, 128.0, c.noise_sigma);
+    c.blur_sigma_px = img.get_in_range_or("blur_sigma_px", 0.0, 50.0, c.blur_sigma_px);
     img.finish();
   } else if (s.sensor == SensorKind::kImage) {
     sensor.fail("image", "type image needs an 'image' mapping");

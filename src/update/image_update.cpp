@@ -1,3 +1,4 @@
+#include <prenav/geo/units.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/update/curve_fit.hpp>
 #include <prenav/update/image_update.hpp>
@@ -12,12 +13,12 @@
 #include <limits>
 #include <stdexcept>
 
+using prenav::geo::kDegToRad;
+using prenav::geo::kPi;
+
 namespace prenav::update {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
 constexpr int kDof = 6;
 constexpr int kPatternTiles = 2 * kDof + 1;
 // The chord method (GaussNewtonConfig::tracking_reuse_jacobian) keeps a Jacobian for steps up
@@ -149,51 +150,15 @@ UpdateResult finish(UpdateResult r, const RelativePose& pose, const Mat6& R_pivo
 
 // ---- names ----------------------------------------------------------------------------
 
-const char* search_name(SearchKind kind) {
-  switch (kind) {
-    case SearchKind::kThesis:
-      return "thesis";
-    case SearchKind::kGaussNewton:
-      return "gauss_newton";
-    case SearchKind::kSigmaPoint:
-      return "sigma_point";
-  }
-  return "?";
-}
+const char* search_name(SearchKind kind) { return io::name_of(kSearchNames, kind); }
 
-std::vector<std::string> search_names() { return {"thesis", "gauss_newton", "sigma_point"}; }
+std::vector<std::string> search_names() { return io::names_of(kSearchNames); }
 
 SearchKind search_from_name(const std::string& name) {
-  if (name == "thesis") return SearchKind::kThesis;
-  if (name == "gauss_newton") return SearchKind::kGaussNewton;
-  if (name == "sigma_point") return SearchKind::kSigmaPoint;
-  throw std::invalid_argument("unknown search '" + name +
-                              "' (expected thesis, gauss_newton or sigma_point)");
+  return io::parse_name(kSearchNames, name, "search");
 }
 
-const char* status_name(UpdateStatus status) {
-  switch (status) {
-    case UpdateStatus::kOk:
-      return "ok";
-    case UpdateStatus::kInvalidFrame:
-      return "invalid_frame";
-    case UpdateStatus::kNoTarget:
-      return "no_target";
-    case UpdateStatus::kAllTilesEmpty:
-      return "all_tiles_empty";
-    case UpdateStatus::kLostTarget:
-      return "lost_target";
-    case UpdateStatus::kIterationCap:
-      return "iteration_cap";
-    case UpdateStatus::kCovarianceNotPd:
-      return "covariance_not_pd";
-    case UpdateStatus::kUnobservable:
-      return "unobservable";
-    case UpdateStatus::kOccluded:
-      return "occluded";
-  }
-  return "?";
-}
+const char* status_name(UpdateStatus status) { return io::name_of(kUpdateStatusNames, status); }
 
 // ---- configuration ---------------------------------------------------------------------
 
@@ -202,7 +167,7 @@ Vec6 read_pose_vector(const io::ConfigNode& node, const std::string& position_ke
                       const std::string& attitude_key, const Vec6& fallback) {
   Vec6 v = fallback;
   if (node.has(position_key)) v.head<3>() = node.get_vec3(position_key);
-  if (node.has(attitude_key)) v.tail<3>() = node.get_vec3(attitude_key) * kDeg;
+  if (node.has(attitude_key)) v.tail<3>() = node.get_vec3(attitude_key) * kDegToRad;
   for (int k = 0; k < kDof; ++k) {
     if (!(v(k) > 0.0) || !std::isfinite(v(k))) {
       node.fail(k < 3 ? position_key : attitude_key, "every component must be > 0");
@@ -214,16 +179,14 @@ Vec6 read_pose_vector(const io::ConfigNode& node, const std::string& position_ke
 
 UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
   UpdateConfig c;
-  c.search = search_from_name(node.get_choice_or("search", search_names(), "gauss_newton"));
+  c.search = node.get_enum_or("search", kSearchNames, c.search);
   if (node.has("metric")) c.metric = vision::MetricConfig::from_config(node.child("metric"));
-  if (node.has("rotation_pivot_L_m")) c.rotation_pivot_L_m = node.get_vec3("rotation_pivot_L_m");
-  if (node.has("min_frame_stddev")) c.min_frame_stddev = node.get_nonnegative("min_frame_stddev");
-  if (node.has("min_correlation"))
-    c.min_correlation = node.get_in_range("min_correlation", -1.0, 1.0);
-  if (node.has("model_scale_sigma"))
-    c.model_scale_sigma = node.get_in_range("model_scale_sigma", 0.0, 1.0);
+  c.rotation_pivot_L_m = node.get_vec3_or("rotation_pivot_L_m", c.rotation_pivot_L_m);
+  c.min_frame_stddev = node.get_nonnegative_or("min_frame_stddev", c.min_frame_stddev);
+  c.min_correlation = node.get_in_range_or("min_correlation", -1.0, 1.0, c.min_correlation);
+  c.model_scale_sigma = node.get_in_range_or("model_scale_sigma", 0.0, 1.0, c.model_scale_sigma);
   if (node.has("model_attitude_sigma_deg"))
-    c.model_attitude_sigma = node.get_in_range("model_attitude_sigma_deg", 0.0, 90.0) * kDeg;
+    c.model_attitude_sigma = node.get_in_range("model_attitude_sigma_deg", 0.0, 90.0) * kDegToRad;
   if (node.has("occlusion")) {
     c.occlusion = vision::OcclusionConfig::from_config(node.child("occlusion"));
   }
@@ -236,17 +199,12 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
   if (node.has("thesis")) {
     const io::ConfigNode t = node.child("thesis");
     ThesisSearchConfig& th = c.thesis;
-    const auto names = vision::metric_names();
-    th.coarse_metric = vision::metric_from_name(t.get_choice_or("coarse_metric", names, "ssd"));
-    th.fine_metric = vision::metric_from_name(
-        t.get_choice_or("fine_metric", names, vision::metric_name(th.coarse_metric)));
-    if (t.has("fine_fraction")) th.fine_fraction = t.get_in_range("fine_fraction", 1e-3, 0.999);
-    if (t.has("max_iterations"))
-      th.max_iterations = t.get_int_in_range("max_iterations", 1, 1000000);
-    th.r_fit = t.get_choice_or("r_fit", {"gaussian", "parabola"}, "gaussian") == "parabola"
-                   ? ThesisSearchConfig::RFit::kParabola
-                   : ThesisSearchConfig::RFit::kGaussian;
-    if (t.has("downscale")) th.downscale = t.get_int_in_range("downscale", 1, 16);
+    th.coarse_metric = t.get_enum_or("coarse_metric", vision::kMetricNames, th.coarse_metric);
+    th.fine_metric = t.get_enum_or("fine_metric", vision::kMetricNames, th.coarse_metric);
+    th.fine_fraction = t.get_in_range_or("fine_fraction", 1e-3, 0.999, th.fine_fraction);
+    th.max_iterations = t.get_int_in_range_or("max_iterations", 1, 1000000, th.max_iterations);
+    th.r_fit = t.get_enum_or("r_fit", kRFitNames, th.r_fit);
+    th.downscale = t.get_int_in_range_or("downscale", 1, 16, th.downscale);
     t.finish();
   }
   if (node.has("gauss_newton")) {
@@ -268,8 +226,7 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
       }
     }
     gn.central_differences = g.get_bool_or("central_differences", gn.central_differences);
-    if (g.has("start_basin_fd_steps"))
-      gn.start_basin_fd_steps = g.get_nonnegative("start_basin_fd_steps");
+    gn.start_basin_fd_steps = g.get_nonnegative_or("start_basin_fd_steps", gn.start_basin_fd_steps);
     gn.tracking_reuse_jacobian =
         g.get_bool_or("tracking_reuse_jacobian", gn.tracking_reuse_jacobian);
     if (g.has("max_iterations")) {
@@ -284,31 +241,27 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
       }
     }
     gn.fd_step = read_pose_vector(g, "fd_step_position_m", "fd_step_attitude_deg", gn.fd_step);
-    if (g.has("lambda0")) gn.lambda0 = g.get_positive("lambda0");
-    if (g.has("step_tolerance")) gn.step_tolerance = g.get_positive("step_tolerance");
-    if (g.has("coarse_step_tolerance"))
-      gn.coarse_step_tolerance = g.get_positive("coarse_step_tolerance");
-    if (g.has("max_step_sigma")) gn.max_step_sigma = g.get_positive("max_step_sigma");
-    if (g.has("min_residual_sigma"))
-      gn.min_residual_sigma = g.get_nonnegative("min_residual_sigma");
-    if (g.has("prealign_iterations"))
-      gn.prealign_iterations = g.get_int_in_range("prealign_iterations", 0, 100);
-    if (g.has("prealign_retry_correlation"))
-      gn.prealign_retry_correlation = g.get_in_range("prealign_retry_correlation", -1.0, 1.0);
-    if (g.has("prealign_min_sigma_m"))
-      gn.prealign_min_sigma_m = g.get_nonnegative("prealign_min_sigma_m");
+    gn.lambda0 = g.get_positive_or("lambda0", gn.lambda0);
+    gn.step_tolerance = g.get_positive_or("step_tolerance", gn.step_tolerance);
+    gn.coarse_step_tolerance = g.get_positive_or("coarse_step_tolerance", gn.coarse_step_tolerance);
+    gn.max_step_sigma = g.get_positive_or("max_step_sigma", gn.max_step_sigma);
+    gn.min_residual_sigma = g.get_nonnegative_or("min_residual_sigma", gn.min_residual_sigma);
+    gn.prealign_iterations =
+        g.get_int_in_range_or("prealign_iterations", 0, 100, gn.prealign_iterations);
+    gn.prealign_retry_correlation =
+        g.get_in_range_or("prealign_retry_correlation", -1.0, 1.0, gn.prealign_retry_correlation);
+    gn.prealign_min_sigma_m = g.get_nonnegative_or("prealign_min_sigma_m", gn.prealign_min_sigma_m);
     g.finish();
   }
   if (node.has("sigma_point")) {
     const io::ConfigNode s = node.child("sigma_point");
     SigmaPointConfig& sp = c.sigma_point;
-    if (s.has("kappa")) sp.kappa = s.get_in_range("kappa", -5.9, 100.0);
-    if (s.has("max_iterations"))
-      sp.max_iterations = s.get_int_in_range("max_iterations", 1, 1000000);
-    if (s.has("min_shrink")) sp.min_shrink = s.get_in_range("min_shrink", 0.01, 1.0);
-    if (s.has("step_tolerance")) sp.step_tolerance = s.get_positive("step_tolerance");
+    sp.kappa = s.get_in_range_or("kappa", -5.9, 100.0, sp.kappa);
+    sp.max_iterations = s.get_int_in_range_or("max_iterations", 1, 1000000, sp.max_iterations);
+    sp.min_shrink = s.get_in_range_or("min_shrink", 0.01, 1.0, sp.min_shrink);
+    sp.step_tolerance = s.get_positive_or("step_tolerance", sp.step_tolerance);
     sp.fd_step = read_pose_vector(s, "fd_step_position_m", "fd_step_attitude_deg", sp.fd_step);
-    if (s.has("downscale")) sp.downscale = s.get_int_in_range("downscale", 1, 16);
+    sp.downscale = s.get_int_in_range_or("downscale", 1, 16, sp.downscale);
     s.finish();
   }
   node.finish();
@@ -545,7 +498,7 @@ RelativePose moment_prealign(const Context& ctx, PoseRenderer& renderer, UpdateR
   // the nearly round edge distribution seen from behind is poorly defined (a 4 deg roll turns
   // it by ~20 deg): 3 deg keeps it from dominating.
   const Moments4 s_inv = Moments4(1.0 / (0.3 * 0.3), 1.0 / (0.3 * 0.3), 1.0 / (0.01 * 0.01),
-                                  1.0 / std::pow(3.0 * kDeg, 2));
+                                  1.0 / std::pow(3.0 * kDegToRad, 2));
   const Mat6 P_inv = ctx.P.inverse();
   const Vec6 h = 0.25 * ctx.P.diagonal().cwiseSqrt();
   Vec6 D = Vec6::Zero();  // accumulated step from the prediction

@@ -10,34 +10,20 @@
 
 namespace prenav::vision {
 
-const char* metric_name(Metric metric) {
-  switch (metric) {
-    case Metric::kSsd:
-      return "ssd";
-    case Metric::kGradient:
-      return "gradient";
-    case Metric::kGradientThreshold:
-      return "gradient_threshold";
-  }
-  return "?";
-}
+const char* metric_name(Metric metric) { return io::name_of(kMetricNames, metric); }
 
-std::vector<std::string> metric_names() { return {"ssd", "gradient", "gradient_threshold"}; }
+std::vector<std::string> metric_names() { return io::names_of(kMetricNames); }
 
 Metric metric_from_name(const std::string& name) {
-  if (name == "ssd") return Metric::kSsd;
-  if (name == "gradient") return Metric::kGradient;
-  if (name == "gradient_threshold") return Metric::kGradientThreshold;
-  throw std::invalid_argument("unknown metric '" + name +
-                              "' (expected ssd, gradient or gradient_threshold)");
+  return io::parse_name(kMetricNames, name, "metric");
 }
 
 MetricConfig MetricConfig::from_config(const io::ConfigNode& node) {
   MetricConfig c;
-  c.metric = metric_from_name(node.get_choice_or("metric", metric_names(), "ssd"));
-  if (node.has("blur_sigma_px")) c.blur_sigma_px = node.get_nonnegative("blur_sigma_px");
-  if (node.has("gradient_threshold")) c.gradient_threshold = node.get_double("gradient_threshold");
-  if (node.has("min_stddev")) c.min_stddev = node.get_positive("min_stddev");
+  c.metric = node.get_enum_or("metric", kMetricNames, c.metric);
+  c.blur_sigma_px = node.get_nonnegative_or("blur_sigma_px", c.blur_sigma_px);
+  c.gradient_threshold = node.get_double_or("gradient_threshold", c.gradient_threshold);
+  c.min_stddev = node.get_positive_or("min_stddev", c.min_stddev);
   node.finish();
   return c;
 }

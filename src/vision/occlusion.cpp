@@ -14,9 +14,9 @@ namespace prenav::vision {
 OcclusionConfig OcclusionConfig::from_config(const io::ConfigNode& node) {
   OcclusionConfig c;
   c.enabled = node.get_bool_or("enabled", c.enabled);
-  if (node.has("residual_level")) c.residual_level = node.get_in_range("residual_level", 1, 255);
-  if (node.has("min_width_px")) c.min_width_px = node.get_int_in_range("min_width_px", 1, 64);
-  if (node.has("max_fraction")) c.max_fraction = node.get_in_range("max_fraction", 0.0, 1.0);
+  c.residual_level = node.get_in_range_or("residual_level", 1, 255, c.residual_level);
+  c.min_width_px = node.get_int_in_range_or("min_width_px", 1, 64, c.min_width_px);
+  c.max_fraction = node.get_in_range_or("max_fraction", 0.0, 1.0, c.max_fraction);
   node.finish();
   return c;
 }

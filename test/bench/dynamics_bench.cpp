@@ -2,10 +2,13 @@
 #include <prenav/dynamics/formation.hpp>
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/dynamics/truth.hpp>
+#include <prenav/geo/units.hpp>
 
 #include <benchmark/benchmark.h>
 
 #include <memory>
+
+using prenav::geo::kDegToRad;
 
 namespace {
 
@@ -13,14 +16,14 @@ using namespace prenav::dynamics;
 
 std::shared_ptr<const LevelFlight> lead() {
   LevelFlightConfig c;
-  c.bank_rad = 30.0 * kRadPerDeg;
+  c.bank_rad = 30.0 * kDegToRad;
   c.duration_s = 600.0;
   return std::make_shared<LevelFlight>(c);
 }
 
 void BM_LevelFlightConstruct600s(benchmark::State& state) {
   LevelFlightConfig c;
-  c.bank_rad = 30.0 * kRadPerDeg;
+  c.bank_rad = 30.0 * kDegToRad;
   c.duration_s = 600.0;
   for (auto _ : state) benchmark::DoNotOptimize(LevelFlight(c));
 }

@@ -6,6 +6,7 @@
 // Counters p50_ms and p95_ms: median and 95th percentile of the update latency over the
 // benchmark's iterations. Run with LP_NUM_THREADS=2 (llvmpipe on 2 cores) and
 // --benchmark_min_time=<s> to get enough updates for the p95.
+#include <prenav/geo/units.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/update/image_update.hpp>
 #include <prenav/vision/metrics.hpp>
@@ -19,10 +20,10 @@
 #include <random>
 #include <vector>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::update {
 namespace {
-
-using testing::kDeg;
 
 struct Rig {
   render::Mesh mesh;
@@ -80,7 +81,8 @@ void BM_ImageUpdate(benchmark::State& state) {
   const cv::Mat frame = rig().pyramid->levels()[0]->render({truth})[0].clone();
   const double sigma_m = tracking ? 0.1 : 2.5, sigma_deg = tracking ? 0.2 : 2.5;
   geo::Vec6 sigma;
-  sigma << sigma_m, sigma_m, sigma_m, sigma_deg * kDeg, sigma_deg * kDeg, sigma_deg * kDeg;
+  sigma << sigma_m, sigma_m, sigma_m, sigma_deg * kDegToRad, sigma_deg * kDegToRad,
+      sigma_deg * kDegToRad;
   const geo::Mat6 P = sigma.cwiseAbs2().asDiagonal();
   std::mt19937_64 rng(5);
   std::normal_distribution<double> normal(0.0, 1.0);
@@ -103,9 +105,9 @@ void BM_ImageUpdate(benchmark::State& state) {
     }
     const geo::Vec6 e = truth.boxminus(r.measurement.pose);
     err_m += e.head<3>().norm();
-    err_deg += e.tail<3>().norm() / kDeg;
+    err_deg += e.tail<3>().norm() / kDegToRad;
     errors_m.push_back(e.head<3>().norm());
-    errors_deg.push_back(e.tail<3>().norm() / kDeg);
+    errors_deg.push_back(e.tail<3>().norm() / kDegToRad);
   }
   const double ok = std::max(1.0, n - failures);
   const auto quantile = [](std::vector<double> v, double q) -> double {

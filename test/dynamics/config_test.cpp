@@ -2,16 +2,17 @@
 // or misspelt key, bad choice, out-of-range value, a key that does not apply) is a ConfigError
 // naming file, line and key path.
 #include <prenav/dynamics/config.hpp>
+#include <prenav/geo/units.hpp>
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <string>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::dynamics {
 namespace {
-
-constexpr double kDeg = kRadPerDeg;
 
 template <typename F>
 io::ConfigError expect_error(F&& f) {
@@ -40,12 +41,12 @@ TEST(DynamicsConfig, ReadsALevelTurnInSi) {
                                     "  bank_deg: 20\n"
                                     "  duration_s: 300\n",
                                     "trajectory"));
-  EXPECT_DOUBLE_EQ(c.lat_rad, 39.78 * kDeg);
-  EXPECT_DOUBLE_EQ(c.lon_rad, -84.05 * kDeg);
+  EXPECT_DOUBLE_EQ(c.lat_rad, 39.78 * kDegToRad);
+  EXPECT_DOUBLE_EQ(c.lon_rad, -84.05 * kDegToRad);
   EXPECT_DOUBLE_EQ(c.h_m, 7620.0);
-  EXPECT_DOUBLE_EQ(c.heading_rad, 90.0 * kDeg);
+  EXPECT_DOUBLE_EQ(c.heading_rad, 90.0 * kDegToRad);
   EXPECT_DOUBLE_EQ(c.speed_m_per_s, 210.0);
-  EXPECT_DOUBLE_EQ(c.bank_rad, 20.0 * kDeg);
+  EXPECT_DOUBLE_EQ(c.bank_rad, 20.0 * kDegToRad);
   EXPECT_DOUBLE_EQ(c.duration_s, 300.0);
   EXPECT_DOUBLE_EQ(c.t0_s, 0.0);
   EXPECT_NO_THROW(LevelFlight{c});
@@ -117,7 +118,7 @@ TEST(DynamicsConfig, ReadsATransitionAndGeometry) {
   EXPECT_EQ(c.schedule.from, FormationPosition::kPrecontact);
   EXPECT_EQ(c.schedule.to, FormationPosition::kContact);
   EXPECT_DOUBLE_EQ(c.geometry.boom_length_m, 14.0);
-  EXPECT_DOUBLE_EQ(c.geometry.boom_elevation_rad, 25.0 * kDeg);
+  EXPECT_DOUBLE_EQ(c.geometry.boom_elevation_rad, 25.0 * kDegToRad);
   EXPECT_EQ(c.geometry.receptacle_W_m, Eigen::Vector3d(3, 0, -1));
   // Untouched keys keep the KC-135R-like defaults.
   EXPECT_EQ(c.geometry.boom_pivot_L_m, FormationGeometry{}.boom_pivot_L_m);

@@ -3,6 +3,7 @@
 #include <prenav/dynamics/formation.hpp>
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/geo/earth.hpp>
+#include <prenav/geo/units.hpp>
 
 #include <gtest/gtest.h>
 
@@ -11,10 +12,10 @@
 #include <memory>
 #include <stdexcept>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::dynamics {
 namespace {
-
-constexpr double kDeg = kRadPerDeg;
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 constexpr double kFt_m = 0.3048;
 
@@ -28,8 +29,8 @@ constexpr double kS4 = 840.0;
 
 std::shared_ptr<const LevelFlight> turning_lead() {
   LevelFlightConfig c;
-  c.heading_rad = 45.0 * kDeg;
-  c.bank_rad = 30.0 * kDeg;
+  c.heading_rad = 45.0 * kDegToRad;
+  c.bank_rad = 30.0 * kDegToRad;
   c.duration_s = 120.0;
   return std::make_shared<LevelFlight>(c);
 }

@@ -3,6 +3,7 @@
 // turn rate), closed forms where they exist, and the specific force a level aircraft feels.
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/geo/earth.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/geo/wgs84.hpp>
 
 #include <gtest/gtest.h>
@@ -12,18 +13,19 @@
 #include <stdexcept>
 #include <vector>
 
+using prenav::geo::kDegToRad;
+using prenav::geo::kPi;
+
 namespace prenav::dynamics {
 namespace {
-
-constexpr double kDeg = kRadPerDeg;
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
 LevelFlightConfig straight_config() {
   LevelFlightConfig c;
-  c.lat_rad = 39.78 * kDeg;
-  c.lon_rad = -84.05 * kDeg;
+  c.lat_rad = 39.78 * kDegToRad;
+  c.lon_rad = -84.05 * kDegToRad;
   c.h_m = 7620.0;
-  c.heading_rad = 30.0 * kDeg;
+  c.heading_rad = 30.0 * kDegToRad;
   c.speed_m_per_s = 200.0;
   c.duration_s = 120.0;
   return c;
@@ -31,8 +33,8 @@ LevelFlightConfig straight_config() {
 
 LevelFlightConfig turn_config() {
   LevelFlightConfig c = straight_config();
-  c.heading_rad = 45.0 * kDeg;
-  c.bank_rad = 30.0 * kDeg;
+  c.heading_rad = 45.0 * kDegToRad;
+  c.bank_rad = 30.0 * kDegToRad;
   return c;
 }
 
@@ -106,7 +108,7 @@ void expect_level_kinematics(const LevelFlight& f) {
     const Eigen::Vector3d rpy = geo::dcm_to_euler(C_e_n * b.C_b_e);
     EXPECT_NEAR(rpy.x(), c.bank_rad, 1e-12);
     EXPECT_NEAR(rpy.y(), 0.0, 1e-12);
-    EXPECT_NEAR(std::remainder(rpy.z() - psi, 2 * M_PI), 0.0, 1e-12);
+    EXPECT_NEAR(std::remainder(rpy.z() - psi, 2 * kPi), 0.0, 1e-12);
   }
 }
 
@@ -153,7 +155,7 @@ TEST(LevelFlight, DueEastOnTheEquatorIsACircle) {
   LevelFlightConfig c = straight_config();
   c.lat_rad = 0.0;
   c.lon_rad = 0.0;
-  c.heading_rad = 90.0 * kDeg;
+  c.heading_rad = 90.0 * kDegToRad;
   c.duration_s = 3600.0;
   const LevelFlight f(c);
   for (double t : {60.0, 3600.0}) {
@@ -194,10 +196,10 @@ TEST(LevelFlight, RejectsBadConfigAndTimesOutsideItsSpan) {
   c.speed_m_per_s = 0.0;
   EXPECT_THROW(LevelFlight{c}, std::invalid_argument);
   c = straight_config();
-  c.bank_rad = 85.0 * kDeg;
+  c.bank_rad = 85.0 * kDegToRad;
   EXPECT_THROW(LevelFlight{c}, std::invalid_argument);
   c = straight_config();
-  c.lat_rad = 89.5 * kDeg;
+  c.lat_rad = 89.5 * kDegToRad;
   EXPECT_THROW(LevelFlight{c}, std::invalid_argument);
   const LevelFlight f(straight_config());
   EXPECT_NO_THROW(f.at(f.t_begin_s()));

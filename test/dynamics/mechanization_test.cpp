@@ -10,6 +10,7 @@
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/dynamics/truth.hpp>
 #include <prenav/geo/rotation.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/ins/strapdown.hpp>
 
 #include <gtest/gtest.h>
@@ -19,10 +20,10 @@
 #include <cstdio>
 #include <memory>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::dynamics {
 namespace {
-
-constexpr double kDeg = kRadPerDeg;
 
 struct Errors {
   double position_m;
@@ -52,10 +53,10 @@ void expect_reproduced(const Trajectory& truth, const char* name) {
 
 LevelFlightConfig straight() {
   LevelFlightConfig c;
-  c.lat_rad = 39.78 * kDeg;
-  c.lon_rad = -84.05 * kDeg;
+  c.lat_rad = 39.78 * kDegToRad;
+  c.lon_rad = -84.05 * kDegToRad;
   c.h_m = 7620.0;
-  c.heading_rad = 30.0 * kDeg;
+  c.heading_rad = 30.0 * kDegToRad;
   c.speed_m_per_s = 200.0;
   c.duration_s = 70.0;
   return c;
@@ -63,7 +64,7 @@ LevelFlightConfig straight() {
 
 LevelFlightConfig turn() {
   LevelFlightConfig c = straight();
-  c.bank_rad = 30.0 * kDeg;
+  c.bank_rad = 30.0 * kDegToRad;
   return c;
 }
 

@@ -2,6 +2,7 @@
 #include <prenav/dynamics/formation.hpp>
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/filter/ekf.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/io/config.hpp>
 
 #include <Eigen/Eigenvalues>
@@ -12,10 +13,10 @@
 #include <memory>
 #include <string>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::filter {
 namespace {
-
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 TEST(FilterEkf, OutputEqualsTruthWhenGivenTruthAndZeroNoise) {
   // Truth initial state, an error-free IMU at 100 Hz, and the truth relative pose as the
@@ -24,7 +25,7 @@ TEST(FilterEkf, OutputEqualsTruthWhenGivenTruthAndZeroNoise) {
   // IMU to well under a millimetre over 60 s of straight and level flight (ins tests); the
   // bound below is a millimetre and 1e-6 rad, a thousandth of the 1-sigma pose noise.
   dynamics::LevelFlightConfig lc;
-  lc.heading_rad = 30.0 * kDeg;
+  lc.heading_rad = 30.0 * kDegToRad;
   lc.duration_s = 70.0;
   auto lead = std::make_shared<dynamics::LevelFlight>(lc);
   const dynamics::Formation wing(
@@ -105,7 +106,7 @@ TEST(FilterEkf, IteratedUpdateReachesAMeasurementFarFromThePrediction) {
   NominalState truth = nominal_from(wing.at(0.0).nav_state(), lead->at(0.0).nav_state());
   Vec24 dx0 = Vec24::Zero();
   dx0.segment<3>(ix::kPosL) << 10.0, -10.0, 10.0;
-  dx0.segment<3>(ix::kAttL) << 5.0 * kDeg, -5.0 * kDeg, 5.0 * kDeg;
+  dx0.segment<3>(ix::kAttL) << 5.0 * kDegToRad, -5.0 * kDegToRad, 5.0 * kDegToRad;
   const auto run = [&](int iterations) {
     FilterConfig config;
     config.imu = ins::load_imu_preset(PRENAV_SOURCE_DIR "/config/imu/h764g.yaml");
@@ -113,7 +114,7 @@ TEST(FilterEkf, IteratedUpdateReachesAMeasurementFarFromThePrediction) {
     Mat24 P0 = config.initial_covariance();
     for (int k = 0; k < 3; ++k) {
       P0(ix::kPosL + k, ix::kPosL + k) = 100.0;
-      P0(ix::kAttL + k, ix::kAttL + k) = std::pow(5.0 * kDeg, 2);
+      P0(ix::kAttL + k, ix::kAttL + k) = std::pow(5.0 * kDegToRad, 2);
     }
     RelativeNavFilter f(config, boxplus(truth, -dx0), P0);
     geo::RelativePoseMeasurement z;
@@ -148,8 +149,8 @@ TEST(FilterEkf, DefaultConfigFileMatchesTheStructDefaults) {
   EXPECT_NEAR(c.lead.sigma_pitch_rad, d.lead.sigma_pitch_rad, 1e-15);
   EXPECT_DOUBLE_EQ(c.initial.position_m, 5.0);  // Table 4.2
   EXPECT_DOUBLE_EQ(c.initial.velocity_m_per_s, 0.1);
-  EXPECT_NEAR(c.initial.roll_pitch_rad, 1.0 * kDeg, 1e-15);
-  EXPECT_NEAR(c.initial.heading_rad, 5.0 * kDeg, 1e-15);
+  EXPECT_NEAR(c.initial.roll_pitch_rad, 1.0 * kDegToRad, 1e-15);
+  EXPECT_NEAR(c.initial.heading_rad, 5.0 * kDegToRad, 1e-15);
 }
 
 TEST(FilterEkf, ConfigRejectsUnknownKeysAndBadValues) {

@@ -5,6 +5,7 @@
 #include <prenav/filter/ekf.hpp>
 #include <prenav/filter/model.hpp>
 #include <prenav/geo/earth.hpp>
+#include <prenav/geo/units.hpp>
 
 #include <gtest/gtest.h>
 #include <unsupported/Eigen/MatrixFunctions>
@@ -13,10 +14,10 @@
 #include <memory>
 #include <vector>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::filter {
 namespace {
-
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 TEST(FilterModel, VanLoanMatchesClosedForms) {
   // Two decoupled systems inside the 24-state structure:
@@ -58,7 +59,7 @@ struct Scenario {
 
 Scenario straight_level(double heading_deg) {
   dynamics::LevelFlightConfig lc;
-  lc.heading_rad = heading_deg * kDeg;
+  lc.heading_rad = heading_deg * kDegToRad;
   lc.duration_s = 120.0;
   Scenario s;
   s.lead = std::make_shared<dynamics::LevelFlight>(lc);
@@ -105,8 +106,8 @@ TEST(FilterModel, ErrorDynamicsMatchFiniteDifferencesOfThePropagation) {
   const double t0 = 10.0;
   const double dt_imu = 0.01;
   NominalState x0 = nominal_from(s.wing->at(t0).nav_state(), s.lead->at(t0).nav_state());
-  x0.lead.rpy_rad.x() = 2.0 * kDeg;
-  x0.lead.rpy_rad.y() = 1.0 * kDeg;
+  x0.lead.rpy_rad.x() = 2.0 * kDegToRad;
+  x0.lead.rpy_rad.y() = 1.0 * kDegToRad;
   x0.lead.v_L_L += Vec3(0.3, 0.4, -0.3);
   x0.accel_bias_b = Vec3(1e-3, -2e-3, 3e-3);
   x0.gyro_bias_b = Vec3(1e-6, 2e-6, -1e-6);

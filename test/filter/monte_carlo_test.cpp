@@ -29,6 +29,7 @@
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/filter/consistency.hpp>
 #include <prenav/filter/ekf.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/ins/imu_model.hpp>
 #include <prenav/ins/imu_simulator.hpp>
 
@@ -42,12 +43,13 @@
 #include <string>
 #include <vector>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::filter {
 namespace {
 
 constexpr int kRuns = 30;
 constexpr int kEpochs = 60;  // 60 s at 1 Hz
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 struct Series {
   std::vector<double> values;  // ensemble average per epoch
@@ -84,7 +86,7 @@ struct McResult {
 // z = range): a few pixels across the image at 60 m, a range from apparent size.
 Mat6 sensor_R() {
   Vec6 sigma;
-  sigma << 0.1, 0.1, 0.5, 0.3 * kDeg, 0.3 * kDeg, 0.3 * kDeg;
+  sigma << 0.1, 0.1, 0.5, 0.3 * kDegToRad, 0.3 * kDegToRad, 0.3 * kDegToRad;
   return sigma.cwiseAbs2().asDiagonal();
 }
 
@@ -126,8 +128,8 @@ McResult run_monte_carlo(const std::string& preset, bool updates, std::uint64_t 
   //    H764-G (its accelerometer bias is 2.5e-4 m/s^2; the HG-1700's 1e-2 hides it).
   // Measured with Table 4.2: 24-state ANEES 54 (pose sensor) and 90 (free inertial) for the
   // HG-1700. At a tenth of the angles these terms are a hundred times smaller.
-  config.initial.roll_pitch_rad = 0.1 * kDeg;
-  config.initial.heading_rad = 0.5 * kDeg;
+  config.initial.roll_pitch_rad = 0.1 * kDegToRad;
+  config.initial.heading_rad = 0.5 * kDegToRad;
   const Mat24 P0 = config.initial_covariance();
   const Mat6 R = sensor_R();
 

@@ -1,6 +1,7 @@
 // Error-state maps, camera mount and the analytical measurement Jacobian of the EKF.
 #include <prenav/filter/state.hpp>
 #include <prenav/geo/earth.hpp>
+#include <prenav/geo/units.hpp>
 
 #include <gtest/gtest.h>
 
@@ -8,26 +9,26 @@
 #include <functional>
 #include <random>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::filter {
 namespace {
-
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 // A pre-contact-like geometry with every angle non-zero, so no Jacobian block hides behind a
 // symmetry: wing rolled/pitched/yawed, lead 58 m ahead and 11 m above with its own attitude.
 NominalState example_state() {
   NominalState x;
-  const geo::Lla lla{39.78 * kDeg, -84.05 * kDeg, 7620.0};
+  const geo::Lla lla{39.78 * kDegToRad, -84.05 * kDegToRad, 7620.0};
   const Mat3 C_n_e = geo::C_n_e(lla.lat_rad, lla.lon_rad);
   x.wing.t_s = 12.0;
   x.wing.p_eb_e = geo::lla_to_ecef(lla);
-  x.wing.C_b_e = C_n_e * geo::euler_to_dcm(Vec3(5.0, 3.0, 40.0) * kDeg);
+  x.wing.C_b_e = C_n_e * geo::euler_to_dcm(Vec3(5.0, 3.0, 40.0) * kDegToRad);
   x.wing.v_eb_e = x.wing.C_b_e * Vec3(200.0, 1.0, -0.5);
   x.accel_bias_b = Vec3(0.01, -0.02, 0.005);
   x.gyro_bias_b = Vec3(1e-6, -2e-6, 3e-6);
   x.lead.t_s = 12.0;
   x.lead.p_L_e = x.wing.p_eb_e + x.wing.C_b_e * Vec3(57.6, 0.4, -11.3);
-  x.lead.rpy_rad = Vec3(2.0, 1.0, 42.0) * kDeg;
+  x.lead.rpy_rad = Vec3(2.0, 1.0, 42.0) * kDegToRad;
   x.lead.v_L_L = Vec3(200.5, 0.3, -0.2);
   return x;
 }
@@ -89,7 +90,7 @@ TEST(FilterState, MeasurementIsThePoseOfTheLeadInTheCamera) {
   // camera centre.
   const NominalState x = example_state();
   const CameraMount cam =
-      CameraMount::from_boresight_rpy(Vec3(5.0, 0.2, 0.3), Vec3(1.0, 28.0, -2.0) * kDeg);
+      CameraMount::from_boresight_rpy(Vec3(5.0, 0.2, 0.3), Vec3(1.0, 28.0, -2.0) * kDegToRad);
   const geo::RelativePose z = relative_pose(x.wing, x.lead, cam);
   const Vec3 p_cam_e = x.wing.p_eb_e + x.wing.C_b_e * cam.p_c_W_m;
   const Mat3 C_c_e = x.wing.C_b_e * cam.C_W_c.transpose();
@@ -102,8 +103,8 @@ TEST(FilterState, BoresightProjectsToThePrincipalPoint) {
   // being down) has zero camera x and y, i.e. it projects to the principal point; camera x is
   // the body's right wing, camera y points down-and-forward.
   const Vec3 lever(5.0, 0.0, 0.3);
-  const CameraMount cam = CameraMount::from_boresight_rpy(lever, Vec3(0.0, 28.0, 0.0) * kDeg);
-  const Vec3 boresight_W(std::cos(28.0 * kDeg), 0.0, -std::sin(28.0 * kDeg));
+  const CameraMount cam = CameraMount::from_boresight_rpy(lever, Vec3(0.0, 28.0, 0.0) * kDegToRad);
+  const Vec3 boresight_W(std::cos(28.0 * kDegToRad), 0.0, -std::sin(28.0 * kDegToRad));
   const Vec3 s_c = cam.C_W_c * (lever + 80.0 * boresight_W - lever);
   EXPECT_NEAR(s_c.x(), 0.0, 1e-12);
   EXPECT_NEAR(s_c.y(), 0.0, 1e-12);
@@ -118,7 +119,7 @@ TEST(FilterState, BoresightProjectsToThePrincipalPoint) {
 TEST(FilterState, MeasurementJacobianMatchesNumericalDifferentiation) {
   const NominalState x = example_state();
   const CameraMount cam =
-      CameraMount::from_boresight_rpy(Vec3(5.0, 0.2, 0.3), Vec3(1.0, 28.0, -2.0) * kDeg);
+      CameraMount::from_boresight_rpy(Vec3(5.0, 0.2, 0.3), Vec3(1.0, 28.0, -2.0) * kDegToRad);
   const geo::RelativePose z0 = relative_pose(x.wing, x.lead, cam);
   const Mat6x24 numeric = numerical_jacobian([&](const Vec24& dx) {
     const NominalState y = boxplus(x, dx);

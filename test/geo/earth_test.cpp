@@ -1,4 +1,5 @@
 #include <prenav/geo/earth.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/geo/wgs84.hpp>
 
 #include <gtest/gtest.h>
@@ -6,17 +7,18 @@
 #include <cmath>
 #include <random>
 
+using prenav::geo::kDegToRad;
+using prenav::geo::kPi;
+
 namespace prenav::geo {
 namespace {
-
-constexpr double kDeg = M_PI / 180.0;
 
 TEST(Earth, LlaEcefRoundTripOverTheGlobe) {
   // The requirement is 1e-6 m; the closed forms are exact, so what remains is double
   // rounding at Earth radius (~1e-9 m per operation).
   std::mt19937_64 rng(20090301);
-  std::uniform_real_distribution<double> lat(-M_PI / 2, M_PI / 2);
-  std::uniform_real_distribution<double> lon(-M_PI, M_PI);
+  std::uniform_real_distribution<double> lat(-kPi / 2, kPi / 2);
+  std::uniform_real_distribution<double> lon(-kPi, kPi);
   std::uniform_real_distribution<double> h(-1000.0, 100000.0);
   double worst_m = 0.0;
   for (int i = 0; i < 20000; ++i) {
@@ -26,7 +28,7 @@ TEST(Earth, LlaEcefRoundTripOverTheGlobe) {
     worst_m = std::max(worst_m, (back - p).norm());
   }
   // Poles and equator exactly.
-  for (double la : {-M_PI / 2, 0.0, M_PI / 2}) {
+  for (double la : {-kPi / 2, 0.0, kPi / 2}) {
     const Lla lla{la, 0.3, 500.0};
     const Vec3 p = lla_to_ecef(lla);
     worst_m = std::max(worst_m, (lla_to_ecef(ecef_to_lla(p)) - p).norm());
@@ -41,16 +43,16 @@ TEST(Earth, KnownEcefPoint) {
   EXPECT_NEAR(p.y(), 0.0, 1e-9);
   EXPECT_NEAR(p.z(), 0.0, 1e-9);
   // At the north pole: z = b.
-  EXPECT_NEAR(lla_to_ecef(Lla{M_PI / 2, 0.0, 0.0}).z(), wgs84::b_m, 1e-6);
+  EXPECT_NEAR(lla_to_ecef(Lla{kPi / 2, 0.0, 0.0}).z(), wgs84::b_m, 1e-6);
 }
 
 TEST(Earth, NormalGravityMatchesWgs84AtEquatorAndPole) {
   // Somigliana's formula reproduces the defining values; the closed-form J2 field with the
   // centrifugal term (2.34), evaluated on the ellipsoid, must match them within 1e-5 m/s^2.
   EXPECT_NEAR(normal_gravity_m_per_s2(0.0), wgs84::gamma_equator_m_per_s2, 1e-10);
-  EXPECT_NEAR(normal_gravity_m_per_s2(M_PI / 2), wgs84::gamma_pole_m_per_s2, 1e-10);
+  EXPECT_NEAR(normal_gravity_m_per_s2(kPi / 2), wgs84::gamma_pole_m_per_s2, 1e-10);
   const double g_eq = gravity_e(lla_to_ecef(Lla{0.0, 0.4, 0.0})).norm();
-  const double g_pole = gravity_e(lla_to_ecef(Lla{M_PI / 2, 0.0, 0.0})).norm();
+  const double g_pole = gravity_e(lla_to_ecef(Lla{kPi / 2, 0.0, 0.0})).norm();
   EXPECT_NEAR(g_eq, wgs84::gamma_equator_m_per_s2, 1e-5);
   EXPECT_NEAR(g_pole, wgs84::gamma_pole_m_per_s2, 1e-5);
 }
@@ -59,7 +61,7 @@ TEST(Earth, GravityIsAlongTheEllipsoidNormal) {
   // Normal gravity is perpendicular to the ellipsoid: its north component in NED is only the
   // J2 model's residual deflection (< 1e-5 m/s^2 at the surface).
   for (double lat_deg : {-60.0, -20.0, 10.0, 45.0, 80.0}) {
-    const double lat = lat_deg * kDeg;
+    const double lat = lat_deg * kDegToRad;
     const Vec3 g_n = C_e_n(lat, 1.0) * gravity_e(lla_to_ecef(Lla{lat, 1.0, 0.0}));
     EXPECT_NEAR(g_n.x(), 0.0, 1e-5) << lat_deg;
     EXPECT_NEAR(g_n.y(), 0.0, 1e-12) << lat_deg;

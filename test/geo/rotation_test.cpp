@@ -1,9 +1,12 @@
 #include <prenav/geo/rotation.hpp>
+#include <prenav/geo/units.hpp>
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
+
+using prenav::geo::kPi;
 
 namespace prenav::geo {
 namespace {
@@ -41,12 +44,12 @@ TEST(Rotation, ExpLogRoundTripIncludingSmallAndNearPi) {
   }
   for (int i = 0; i < 200; ++i) {
     Vec3 axis = random_vec(rng, 1.0).normalized();
-    const Vec3 phi = (M_PI - 1e-6 * (i % 5)) * axis;
+    const Vec3 phi = (kPi - 1e-6 * (i % 5)) * axis;
     const Vec3 back = log_so3(exp_so3(phi));
     // Near pi the logarithm is ill-conditioned: an O(eps) change of C moves phi by
     // O(sqrt(eps)); compare the rotations, which is what matters.
     EXPECT_NEAR((exp_so3(back) - exp_so3(phi)).norm(), 0.0, 1e-12);
-    EXPECT_LE(back.norm(), M_PI + 1e-12);
+    EXPECT_LE(back.norm(), kPi + 1e-12);
   }
 }
 
@@ -66,7 +69,7 @@ TEST(Rotation, EulerRoundTrip) {
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int i = 0; i < 1000; ++i) {
-    const Vec3 rpy(M_PI * u(rng), 1.5 * u(rng), M_PI * u(rng));
+    const Vec3 rpy(kPi * u(rng), 1.5 * u(rng), kPi * u(rng));
     EXPECT_NEAR((dcm_to_euler(euler_to_dcm(rpy)) - rpy).norm(), 0.0, 1e-12);
   }
 }

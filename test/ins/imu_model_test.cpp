@@ -1,4 +1,5 @@
 // IMU presets (Table 4.1): conversion to SI, the noise densities, preset lookup, validation.
+#include <prenav/geo/units.hpp>
 #include <prenav/ins/imu_model.hpp>
 
 #include <gtest/gtest.h>
@@ -10,10 +11,10 @@
 #include <regex>
 #include <string>
 
+using prenav::geo::kPi;
+
 namespace prenav::ins {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 const std::string kConfigDir = std::string(PRENAV_SOURCE_DIR) + "/config";
 
 // A complete, valid preset with each key on a known line (line n+1 for the n-th key below).

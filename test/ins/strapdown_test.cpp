@@ -2,6 +2,7 @@
 // an accelerometer bias, and a manoeuvre with coning reproduced from ideal increments.
 #include <prenav/geo/earth.hpp>
 #include <prenav/geo/rotation.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/geo/wgs84.hpp>
 #include <prenav/ins/strapdown.hpp>
 
@@ -14,6 +15,9 @@
 #include <new>
 #include <stdexcept>
 #include <vector>
+
+using prenav::geo::kDegToRad;
+using prenav::geo::kPi;
 
 // Count heap allocations in this test binary, to check that step() makes none.
 namespace {
@@ -32,9 +36,6 @@ namespace {
 
 using geo::Mat3;
 using geo::Vec3;
-
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegToRad = kPi / 180.0;
 
 double attitude_error_rad(const Mat3& C_true, const Mat3& C) {
   return geo::log_so3(C_true.transpose() * C).norm();

@@ -1,5 +1,6 @@
 // Batch renderer: geometry against projected vertices, batch == single renders bit for bit,
 // clipping, and a clear error without EGL.
+#include <prenav/geo/units.hpp>
 #include <prenav/render/batch_renderer.hpp>
 
 #include <gtest/gtest.h>
@@ -15,6 +16,8 @@
 #include <fstream>
 #include <memory>
 #include <string>
+
+using prenav::geo::kPi;
 
 namespace prenav::render {
 namespace {
@@ -341,9 +344,9 @@ TEST(BatchRenderer, HundredThousandTriangleMesh) {
     obj << "o sphere\n";
     const double r = 5.0;
     for (int i = 1; i < n_lat; ++i) {
-      const double th = M_PI * i / n_lat;
+      const double th = kPi * i / n_lat;
       for (int j = 0; j < n_lon; ++j) {
-        const double ph = 2 * M_PI * j / n_lon;
+        const double ph = 2 * kPi * j / n_lon;
         obj << "v " << r * std::sin(th) * std::cos(ph) << ' ' << r * std::sin(th) * std::sin(ph)
             << ' ' << r * std::cos(th) << '\n';
       }
@@ -376,7 +379,7 @@ TEST(BatchRenderer, HundredThousandTriangleMesh) {
   const Atlas& atlas = r.render({geo::RelativePose{geo::Vec3(0, 0, d), geo::Mat3::Identity()}});
   const Silhouette s = silhouette(atlas.tile(0));
   const double radius_px = c.camera.fx * std::tan(std::asin(5.0 / d));
-  EXPECT_NEAR(s.area, M_PI * radius_px * radius_px, 0.01 * M_PI * radius_px * radius_px);
+  EXPECT_NEAR(s.area, kPi * radius_px * radius_px, 0.01 * kPi * radius_px * radius_px);
   EXPECT_NEAR(s.centroid.x, 159.5, 0.1);
   EXPECT_NEAR(s.centroid.y, 127.5, 0.1);
 }

@@ -2,11 +2,11 @@
 // frame corruptions, and short ensembles per fault type (the image pipeline for blank and
 // occluded frames; the synthetic sensor, which is fast, for stale frames, dropouts and large
 // initial errors).
+#include <prenav/eval/summary.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/sim/faults.hpp>
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/scenario.hpp>
-#include <prenav/sim/summary.hpp>
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
@@ -141,27 +141,27 @@ Scenario scenario(const std::string& file, double duration_s, int runs, SensorKi
   return s;
 }
 
-std::vector<RunResult> run_all(const Scenario& s) {
+std::vector<eval::RunResult> run_all(const Scenario& s) {
   const MonteCarlo mc(s);
   std::vector<int> idx;
   for (int r = 0; r < s.runs; ++r) idx.push_back(r);
   return mc.run_all(idx, 2);
 }
 
-nlohmann::json integrity(const Scenario& s, const std::vector<RunResult>& runs) {
-  return summarize(EnsembleInfo::of(s), runs, 0.0)["integrity"];
+nlohmann::json integrity(const Scenario& s, const std::vector<eval::RunResult>& runs) {
+  return eval::summarize(ensemble_info(s), runs, 0.0)["integrity"];
 }
 
 // Every frame the fault corrupted was refused (not "ok"), none diverged.
-void expect_corrupted_refused(const Scenario& s, const std::vector<RunResult>& runs,
-                              const std::string& fault) {
+void expect_corrupted_refused(const Scenario& s, const std::vector<eval::RunResult>& runs,
+                              FrameFault fault) {
   int corrupted_frames = 0;
-  for (const RunResult& r : runs) {
-    for (const RunSample& x : r.samples) {
+  for (const eval::RunResult& r : runs) {
+    for (const eval::RunSample& x : r.samples) {
       if (x.fault != fault) continue;
       ++corrupted_frames;
-      EXPECT_NE(x.status, "ok") << fault << " frame accepted, run " << r.run_index << " t "
-                                << x.t_s;
+      EXPECT_NE(x.status, nav::FrameOutcome::kAccepted)
+          << fault << " frame accepted, run " << r.run_index << " t " << x.t_s;
     }
   }
   EXPECT_GT(corrupted_frames, 0) << "the ensemble drew no " << fault << " frame";
@@ -174,7 +174,7 @@ TEST(SimFaultEnsemble, BlankImageFramesAreRefused) {
   Scenario s = scenario("faults_blank.yaml", 8.0, 2, SensorKind::kImage);
   s.faults.start_s = 2.0;
   s.faults.blank_probability = 0.5;
-  expect_corrupted_refused(s, run_all(s), "blank");
+  expect_corrupted_refused(s, run_all(s), FrameFault::kBlank);
 }
 
 // Partly occluded frames: the image update's occlusion check (vision/occlusion.hpp) must
@@ -183,16 +183,16 @@ TEST(SimFaultEnsemble, BlankImageFramesAreRefused) {
 // frames between them: a correct match leaves no region wider than the opening unexplained,
 // so every clean frame is accepted except by the NIS gate's 0.1% (none expected in ~20).
 void expect_occlusions_refused(const Scenario& s) {
-  const std::vector<RunResult> runs = run_all(s);
-  expect_corrupted_refused(s, runs, "occluded");
+  const std::vector<eval::RunResult> runs = run_all(s);
+  expect_corrupted_refused(s, runs, FrameFault::kOccluded);
   int occluded = 0, clean = 0, clean_accepted = 0;
-  for (const RunResult& r : runs) {
-    for (const RunSample& x : r.samples) {
-      if (x.fault == "occluded") {
-        occluded += x.status == "occluded";
-      } else if (x.fault == "none" && x.status != "none") {
+  for (const eval::RunResult& r : runs) {
+    for (const eval::RunSample& x : r.samples) {
+      if (x.fault == eval::FrameFault::kOccluded) {
+        occluded += x.status == nav::FrameOutcome::kOccluded;
+      } else if (x.fault == eval::FrameFault::kNone && x.status != nav::FrameOutcome::kNone) {
         ++clean;
-        clean_accepted += x.status == "ok";
+        clean_accepted += x.status == nav::FrameOutcome::kAccepted;
       }
     }
   }
@@ -222,14 +222,14 @@ TEST(SimFaultEnsemble, StaleImageFramesAreRefusedAsRepeats) {
   Scenario s = scenario("faults_stale.yaml", 10.0, 2, SensorKind::kImage);
   s.faults.start_s = 4.0;
   s.faults.stale_probability = 0.5;
-  const std::vector<RunResult> runs = run_all(s);
-  expect_corrupted_refused(s, runs, "stale");
-  for (const RunResult& r : runs) {
-    for (const RunSample& x : r.samples) {
-      if (x.fault == "stale") {
-        EXPECT_EQ(x.status, "repeated_frame") << "t " << x.t_s;
-      } else if (x.fault == "none" && x.status != "none") {
-        EXPECT_NE(x.status, "repeated_frame");
+  const std::vector<eval::RunResult> runs = run_all(s);
+  expect_corrupted_refused(s, runs, FrameFault::kStale);
+  for (const eval::RunResult& r : runs) {
+    for (const eval::RunSample& x : r.samples) {
+      if (x.fault == eval::FrameFault::kStale) {
+        EXPECT_EQ(x.status, nav::FrameOutcome::kRepeatedFrame) << "t " << x.t_s;
+      } else if (x.fault == eval::FrameFault::kNone && x.status != nav::FrameOutcome::kNone) {
+        EXPECT_NE(x.status, nav::FrameOutcome::kRepeatedFrame);
       }
     }
   }
@@ -241,12 +241,12 @@ TEST(SimFaultEnsemble, StaleSyntheticMeasurementsDuringTheTransitionAreGated) {
   Scenario s = scenario("faults_stale.yaml", 40.0, 3, SensorKind::kSynthetic);
   s.faults.start_s = 25.0;  // the fast part of the transition (15 s to 45 s)
   s.faults.stale_probability = 0.3;
-  const std::vector<RunResult> runs = run_all(s);
-  expect_corrupted_refused(s, runs, "stale");
-  for (const RunResult& r : runs) {
-    for (const RunSample& x : r.samples) {
-      if (x.fault == "stale") {
-        EXPECT_EQ(x.status, "gated");
+  const std::vector<eval::RunResult> runs = run_all(s);
+  expect_corrupted_refused(s, runs, FrameFault::kStale);
+  for (const eval::RunResult& r : runs) {
+    for (const eval::RunSample& x : r.samples) {
+      if (x.fault == eval::FrameFault::kStale) {
+        EXPECT_EQ(x.status, nav::FrameOutcome::kGated);
       }
     }
   }
@@ -257,13 +257,13 @@ TEST(SimFaultEnsemble, ImageDropoutRecoversInsideOneSigmaWithinFiveSeconds) {
   // (issue 8's target), in summarize's ensemble sense: every axis's RMS error over the 10
   // runs inside the 97.5 % bound of the RMS of 10 consistent errors.
   Scenario s = scenario("faults_image_dropout.yaml", 40.0, 10, SensorKind::kSynthetic);
-  const std::vector<RunResult> runs = run_all(s);
+  const std::vector<eval::RunResult> runs = run_all(s);
   int dropped = 0;
-  for (const RunResult& r : runs) {
-    for (const RunSample& x : r.samples) {
-      if (x.fault == "dropout") {
+  for (const eval::RunResult& r : runs) {
+    for (const eval::RunSample& x : r.samples) {
+      if (x.fault == eval::FrameFault::kDropout) {
         ++dropped;
-        EXPECT_EQ(x.status, "dropout");
+        EXPECT_EQ(x.status, nav::FrameOutcome::kDropout);
         EXPECT_TRUE(x.t_s - r.samples.front().t_s >= 20.0 - 1e-9);
         EXPECT_TRUE(x.t_s - r.samples.front().t_s < 30.0);
       }
@@ -279,9 +279,9 @@ TEST(SimFaultEnsemble, ImageDropoutRecoversInsideOneSigmaWithinFiveSeconds) {
 TEST(SimFaultEnsemble, ImuDropoutDoesNotDiverge) {
   Scenario s = scenario("faults_imu_dropout.yaml", 40.0, 5, SensorKind::kSynthetic);
   s.faults.imu_dropout = {20.0, 1.0};
-  const std::vector<RunResult> with = run_all(s);
+  const std::vector<eval::RunResult> with = run_all(s);
   s.faults.imu_dropout = {};
-  const std::vector<RunResult> without = run_all(s);
+  const std::vector<eval::RunResult> without = run_all(s);
   // The dropout changes the estimate (the fault is really injected) ...
   bool differs = false;
   for (std::size_t k = 0; k < with[0].samples.size(); ++k) {
@@ -294,7 +294,7 @@ TEST(SimFaultEnsemble, ImuDropoutDoesNotDiverge) {
 
 TEST(SimFaultEnsemble, LargeInitialErrorsConverge) {
   Scenario s = scenario("faults_initial_error.yaml", 30.0, 5, SensorKind::kSynthetic);
-  const std::vector<RunResult> runs = run_all(s);
+  const std::vector<eval::RunResult> runs = run_all(s);
   EXPECT_EQ(integrity(s, runs)["divergent_runs"].get<int>(), 0);
   EXPECT_GT(s.initial_error.lead_position_ned_sigma_m.minCoeff(), 9.9);
 }
@@ -305,11 +305,11 @@ TEST(SimFaultEnsemble, LargeInitialErrorsAreAcquiredFromImages) {
   // 30-run ensemble of that file every run did), and none may diverge - the re-pointing of an
   // out-of-view prediction and the iterated EKF update under test.
   Scenario s = scenario("faults_initial_error.yaml", 12.0, 4, SensorKind::kImage);
-  const std::vector<RunResult> runs = run_all(s);
-  for (const RunResult& r : runs) {
+  const std::vector<eval::RunResult> runs = run_all(s);
+  for (const eval::RunResult& r : runs) {
     double first_ok = -1.0;
-    for (const RunSample& x : r.samples) {
-      if (x.status == "ok") {
+    for (const eval::RunSample& x : r.samples) {
+      if (x.status == nav::FrameOutcome::kAccepted) {
         first_ok = x.t_s - r.samples.front().t_s;
         break;
       }
@@ -325,10 +325,10 @@ TEST(SimFaultEnsemble, ScenarioWithoutFaultsIsUnchangedByTheFaultStream) {
   // fault-free runs bit for bit.
   Scenario s = scenario("faults_blank.yaml", 10.0, 2, SensorKind::kSynthetic);
   s.faults = FaultConfig{};
-  const std::vector<RunResult> a = run_all(s);
+  const std::vector<eval::RunResult> a = run_all(s);
   s.faults.blank_probability = 0.0;
   s.faults.image_dropout = {50.0, 1.0};  // any() true, but outside the run
-  const std::vector<RunResult> b = run_all(s);
+  const std::vector<eval::RunResult> b = run_all(s);
   for (std::size_t k = 0; k < a[1].samples.size(); ++k) {
     EXPECT_EQ(a[1].samples[k].est_p_W_m, b[1].samples[k].est_p_W_m);
   }

@@ -1,20 +1,33 @@
 // The CI ensemble (issue 6): 3 runs x 10 s of the default scenario with the image pipeline;
 // its errors stay inside the filter's covariance bounds; the same seed reproduces it; two
 // shards merged equal the unsharded ensemble.
+#include <prenav/eval/merge.hpp>
+#include <prenav/eval/summary.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/scenario.hpp>
-#include <prenav/sim/summary.hpp>
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
+#include <set>
 #include <string>
+
+using prenav::geo::kPi;
 
 namespace prenav::sim {
 namespace {
 
 namespace fs = std::filesystem;
+using eval::EnsembleInfo;
+using eval::merge_shards;
+using eval::run_file_name;
+using eval::RunResult;
+using eval::RunSample;
+using eval::summarize;
+using eval::write_json;
+using eval::write_run_csv;
 
 std::vector<std::string> dirs() { return {std::string(PRENAV_SOURCE_DIR) + "/config"}; }
 
@@ -47,7 +60,7 @@ void write_output(const fs::path& dir, const Scenario& s, const std::vector<RunR
                   const std::string& shard) {
   for (const RunResult& r : runs)
     write_run_csv((dir / "runs" / run_file_name(r.run_index)).string(), s.name, r);
-  EnsembleInfo info = EnsembleInfo::of(s);
+  EnsembleInfo info = ensemble_info(s);
   info.shard = shard;
   write_json((dir / "summary.json").string(), summarize(info, runs, 1.0));
 }
@@ -70,16 +83,17 @@ TEST(MonteCarloImage, ShortEnsembleErrorsInsideFilterBoundsAndShardsMergeExactly
         EXPECT_LE(std::abs(x.err_p_W_m(a)), 4.0 * x.sigma_p_W_m(a))
             << "run " << r.run_index << " t " << x.t_s << " axis " << a;
       }
-      if (x.status != "none") {
+      if (x.status != nav::FrameOutcome::kNone) {
         ++updates;
-        EXPECT_EQ(x.status, "ok") << "run " << r.run_index << " t " << x.t_s;
+        EXPECT_EQ(x.status, nav::FrameOutcome::kAccepted)
+            << "run " << r.run_index << " t " << x.t_s;
         EXPECT_TRUE(std::isfinite(x.nis));
       }
     }
   }
   EXPECT_EQ(updates, 30);
 
-  const EnsembleInfo info = EnsembleInfo::of(s);
+  const EnsembleInfo info = ensemble_info(s);
   const nlohmann::json whole = summarize(info, all, 1.0);
 
   // Shard 0/2 = runs {0, 2} and 1/2 = {1}, each run again on one thread (so this also checks
@@ -95,12 +109,12 @@ TEST(MonteCarloImage, ShortEnsembleErrorsInsideFilterBoundsAndShardsMergeExactly
 TEST(MonteCarloSynthetic, SameSeedGivesIdenticalSummaryAndOtherSeedDiffers) {
   Scenario s = short_scenario(SensorKind::kSynthetic);
   s.duration_s = 5.0;
-  const EnsembleInfo info = EnsembleInfo::of(s);
+  const EnsembleInfo info = ensemble_info(s);
   const nlohmann::json a = summarize(info, MonteCarlo(s).run_all({0, 1, 2}, 2), 1.0);
   const nlohmann::json b = summarize(info, MonteCarlo(s).run_all({0, 1, 2}, 1), 2.0);
   EXPECT_EQ(deterministic(a).dump(), deterministic(b).dump());
   s.seed = 8;
-  const nlohmann::json c = summarize(EnsembleInfo::of(s), MonteCarlo(s).run_all({0, 1, 2}, 2), 1.0);
+  const nlohmann::json c = summarize(ensemble_info(s), MonteCarlo(s).run_all({0, 1, 2}, 2), 1.0);
   EXPECT_NE(c["position_error_m"]["rms"].dump(), a["position_error_m"]["rms"].dump());
 }
 
@@ -111,7 +125,7 @@ TEST(MonteCarloSynthetic, FreeInertialHasNoUpdates) {
   const RunResult r = MonteCarlo(s).run(0);
   ASSERT_EQ(r.samples.size(), 4u);
   for (const RunSample& x : r.samples) {
-    EXPECT_EQ(x.status, "none");
+    EXPECT_EQ(x.status, nav::FrameOutcome::kNone);
     EXPECT_TRUE(std::isnan(x.nis));
   }
 }
@@ -123,7 +137,7 @@ TEST(MonteCarloSynthetic, InitialErrorIsDrawnWithTheConfiguredSigma) {
   Scenario s = short_scenario(SensorKind::kNone);
   s.duration_s = 0.05;
   s.initial_error.lead_position_ned_sigma_m = geo::Vec3(0.0, 5.0, 0.0);
-  s.initial_error.lead_rpy_sigma_rad = geo::Vec3(2.0 * M_PI / 180.0, 0.0, 0.0);
+  s.initial_error.lead_rpy_sigma_rad = geo::Vec3(2.0 * kPi / 180.0, 0.0, 0.0);
   const MonteCarlo mc(s);
   double sq = 0.0, sq_x = 0.0;
   const int n = 200;
@@ -136,6 +150,21 @@ TEST(MonteCarloSynthetic, InitialErrorIsDrawnWithTheConfiguredSigma) {
   }
   EXPECT_NEAR(std::sqrt(sq / n), 5.0, 0.75);
   EXPECT_LT(std::sqrt(sq_x / n), 1e-6);  // nothing drawn along x
+}
+
+TEST(Shards, AreDisjointAndCoverEveryRun) {
+  std::set<int> all;
+  std::size_t total = 0;
+  for (int i = 0; i < 4; ++i) {
+    for (int r : shard_runs(30, i, 4)) all.insert(r);
+    total += shard_runs(30, i, 4).size();
+  }
+  EXPECT_EQ(total, 30u);
+  EXPECT_EQ(all.size(), 30u);
+  EXPECT_EQ(*all.rbegin(), 29);
+  EXPECT_THROW(shard_runs(30, 4, 4), std::invalid_argument);
+  EXPECT_NE(run_seed(1, 0), run_seed(1, 1));
+  EXPECT_NE(run_seed(1, 0), run_seed(2, 0));
 }
 
 }  // namespace

@@ -1,4 +1,5 @@
 // Every shipped scenario reads; a bad one is refused naming file:line:key.
+#include <prenav/geo/units.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/sim/scenario.hpp>
 
@@ -6,6 +7,8 @@
 
 #include <filesystem>
 #include <fstream>
+
+using prenav::geo::kPi;
 
 namespace prenav::sim {
 namespace {
@@ -44,7 +47,7 @@ TEST(Scenario, DefaultIsThePrecontactImageCase) {
 TEST(Scenario, IcErrorScenarioHasTheThesisErrors) {
   const Scenario s = read_scenario(kScenarios + "/precontact_ic_error.yaml", dirs());
   EXPECT_DOUBLE_EQ(s.initial_error.lead_position_ned_sigma_m.y(), 5.0);
-  EXPECT_NEAR(s.initial_error.lead_rpy_sigma_rad.x(), 2.0 * M_PI / 180.0, 1e-15);
+  EXPECT_NEAR(s.initial_error.lead_rpy_sigma_rad.x(), 2.0 * kPi / 180.0, 1e-15);
   EXPECT_TRUE(s.initial_error.enlarge_covariance);
 }
 

@@ -1,5 +1,6 @@
 // Acquisition from a wide prior (thesis 4.2.2: lead initial error 5 m East and 2 deg roll)
 // and the calibration of the Gauss-Newton R (normalised measurement errors of unit variance).
+#include <prenav/geo/units.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/update/image_update.hpp>
 
@@ -10,10 +11,10 @@
 #include <memory>
 #include <random>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::update {
 namespace {
-
-using testing::kDeg;
 
 testing::TankerRig& rig() { return testing::tanker_rig(); }
 
@@ -40,12 +41,12 @@ TEST_P(Acquisition, FiveMetresLateralAndTwoDegreesRollAtPrecontact) {
   const geo::RelativePose truth = testing::precontact_pose();
   ImageUpdater updater(UpdateConfig{}, rig().pyramid->levels());
   const geo::RelativePose predicted =
-      truth.boxplus(lateral_roll_offset(truth, sign * 5.0, sign * 2.0 * kDeg));
+      truth.boxplus(lateral_roll_offset(truth, sign * 5.0, sign * 2.0 * kDegToRad));
   const UpdateResult r = updater.update(predicted, diag_cov(5.0, 2.0), frame_at(truth));
   ASSERT_TRUE(r.ok()) << r.reason;
   const geo::Vec6 e = r.measurement.pose.boxminus(truth);
   EXPECT_LT(e.head<3>().norm(), 0.05);
-  EXPECT_LT(e.tail<3>().norm() / kDeg, 0.1);
+  EXPECT_LT(e.tail<3>().norm() / kDegToRad, 0.1);
 }
 INSTANTIATE_TEST_SUITE_P(Signs, Acquisition, ::testing::Values(0, 1));
 
@@ -57,14 +58,14 @@ TEST_P(Acquisition, TenMetresLateralUnderTheFirstUpdatesPrior) {
   const geo::RelativePose truth = testing::precontact_pose();
   ImageUpdater updater(UpdateConfig{}, rig().pyramid->levels());
   const geo::RelativePose predicted =
-      truth.boxplus(lateral_roll_offset(truth, sign * 10.0, sign * 4.0 * kDeg));
+      truth.boxplus(lateral_roll_offset(truth, sign * 10.0, sign * 4.0 * kDegToRad));
   geo::Vec6 sigma;
-  sigma << 17.5, 7.6, 7.2, 1.4 * kDeg, 6.3 * kDeg, 3.5 * kDeg;
+  sigma << 17.5, 7.6, 7.2, 1.4 * kDegToRad, 6.3 * kDegToRad, 3.5 * kDegToRad;
   const UpdateResult r = updater.update(predicted, sigma.cwiseAbs2().asDiagonal(), frame_at(truth));
   ASSERT_TRUE(r.ok()) << r.reason;
   const geo::Vec6 e = r.measurement.pose.boxminus(truth);
   EXPECT_LT(e.head<3>().norm(), 0.05);
-  EXPECT_LT(e.tail<3>().norm() / kDeg, 0.1);
+  EXPECT_LT(e.tail<3>().norm() / kDegToRad, 0.1);
 }
 
 // The prediction so far off that the tanker is outside the view: 40 m lateral, a 2-sigma
@@ -77,15 +78,15 @@ TEST_P(Acquisition, TankerOutsideThePredictedViewIsFound) {
   const geo::RelativePose truth = testing::precontact_pose();
   ImageUpdater updater(UpdateConfig{}, rig().pyramid->levels());
   const geo::RelativePose predicted =
-      truth.boxplus(lateral_roll_offset(truth, sign * 40.0, sign * 4.0 * kDeg));
+      truth.boxplus(lateral_roll_offset(truth, sign * 40.0, sign * 4.0 * kDegToRad));
   ASSERT_EQ(cv::countNonZero(frame_at(predicted)), 0) << "the prediction must be out of view";
   geo::Vec6 sigma;
-  sigma << 20.0, 10.0, 10.0, 5.0 * kDeg, 5.0 * kDeg, 5.0 * kDeg;
+  sigma << 20.0, 10.0, 10.0, 5.0 * kDegToRad, 5.0 * kDegToRad, 5.0 * kDegToRad;
   const UpdateResult r = updater.update(predicted, sigma.cwiseAbs2().asDiagonal(), frame_at(truth));
   ASSERT_TRUE(r.ok()) << status_name(r.status) << ": " << r.reason;
   const geo::Vec6 e = r.measurement.pose.boxminus(truth);
   EXPECT_LT(e.head<3>().norm(), 0.05);
-  EXPECT_LT(e.tail<3>().norm() / kDeg, 0.1);
+  EXPECT_LT(e.tail<3>().norm() / kDegToRad, 0.1);
 }
 
 // A frame of another place altogether (the prediction 15 m off with a tracking prior of 5 cm):

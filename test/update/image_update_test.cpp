@@ -1,5 +1,6 @@
 // Image update against the real renderer: frames rendered from the same model at the truth
 // pose, predictions offset by 2 m and 2 deg in every axis (issue 5's tests).
+#include <prenav/geo/units.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/update/image_update.hpp>
@@ -13,10 +14,10 @@
 #include <memory>
 #include <random>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::update {
 namespace {
-
-using testing::kDeg;
 
 testing::TankerRig& rig() { return testing::tanker_rig(); }
 cv::Mat frame_at(const geo::RelativePose& truth) { return testing::tanker_frame(truth); }
@@ -32,7 +33,7 @@ UpdateResult run(SearchKind kind, const geo::RelativePose& truth, const cv::Mat&
   return updater.update(predicted, prior_covariance(2.5, 2.5), frame);
 }
 
-double angle_deg(const geo::Vec6& e) { return e.tail<3>().norm() / kDeg; }
+double angle_deg(const geo::Vec6& e) { return e.tail<3>().norm() / kDegToRad; }
 
 // Gaussian noise of `fraction` of the 8-bit range on a float copy of the frame (unclipped, so
 // the noise stays zero-mean on the cold sky too); fixed seed.
@@ -143,7 +144,7 @@ TEST(ThesisSearch, RangeErrorEndsWithinItsFinalStep) {
     ASSERT_TRUE(r.ok()) << r.reason;
     const geo::Vec6 e = truth.boxminus(r.measurement.pose);
     for (int k = 0; k < 3; ++k) EXPECT_LE(std::abs(e(k)), 0.1 * 2.5) << k;
-    for (int k = 3; k < 6; ++k) EXPECT_LE(std::abs(e(k)), 0.1 * 2.5 * kDeg) << k;
+    for (int k = 3; k < 6; ++k) EXPECT_LE(std::abs(e(k)), 0.1 * 2.5 * kDegToRad) << k;
   }
 }
 
@@ -154,7 +155,7 @@ TEST_P(GaussNewtonAt, TrackingPriorStartsAtFullResolutionAndRecoversTheTruth) {
   UpdateConfig cfg;
   ImageUpdater updater(cfg, rig().pyramid->levels());
   geo::Vec6 s;
-  s << 0.1, 0.1, 0.1, 0.2 * kDeg, 0.2 * kDeg, 0.2 * kDeg;
+  s << 0.1, 0.1, 0.1, 0.2 * kDegToRad, 0.2 * kDegToRad, 0.2 * kDegToRad;
   const geo::Mat6 P = s.cwiseAbs2().asDiagonal();
   const UpdateResult r =
       updater.update(truth().boxplus(0.05 * testing::test_offset()), P, frame_at(truth()));
@@ -255,10 +256,11 @@ TEST(ImageUpdateDump, PrintsEverySearch) {
           "%s %s %s it=%d tiles=%d lat=%.1f ms rho=%.4f err=[%.3f %.3f %.3f m, %.3f %.3f %.3f deg] "
           "sigR=[%.3g %.3g %.3g %.3g %.3g %.3g]\n",
           search_name(k), status_name(r.status), r.reason.c_str(), r.iterations, r.tiles_rendered,
-          r.latency_s * 1e3, r.correlation, e(0), e(1), e(2), e(3) / kDeg, e(4) / kDeg, e(5) / kDeg,
-          std::sqrt(r.measurement.R(0, 0)), std::sqrt(r.measurement.R(1, 1)),
-          std::sqrt(r.measurement.R(2, 2)), std::sqrt(r.measurement.R(3, 3)) / kDeg,
-          std::sqrt(r.measurement.R(4, 4)) / kDeg, std::sqrt(r.measurement.R(5, 5)) / kDeg);
+          r.latency_s * 1e3, r.correlation, e(0), e(1), e(2), e(3) / kDegToRad, e(4) / kDegToRad,
+          e(5) / kDegToRad, std::sqrt(r.measurement.R(0, 0)), std::sqrt(r.measurement.R(1, 1)),
+          std::sqrt(r.measurement.R(2, 2)), std::sqrt(r.measurement.R(3, 3)) / kDegToRad,
+          std::sqrt(r.measurement.R(4, 4)) / kDegToRad,
+          std::sqrt(r.measurement.R(5, 5)) / kDegToRad);
     }
   }
 }

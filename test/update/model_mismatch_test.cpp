@@ -3,6 +3,7 @@
 // predictions rendered from our asset. With PRENAV_DUMP_DIR set the test also writes both
 // renders at the same pose (and their difference) as PNGs, to check the sidecar's axes and
 // origin by eye.
+#include <prenav/geo/units.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/update/image_update.hpp>
 
@@ -16,10 +17,10 @@
 #include <filesystem>
 #include <memory>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::update {
 namespace {
-
-using testing::kDeg;
 
 const std::string kSidecar =
     std::string(PRENAV_SOURCE_DIR) + "/config/models/kc135_flightgear.yaml";
@@ -59,9 +60,9 @@ TEST(ModelMismatch, TrackingUpdateIsBiasedNotDivergent) {
     cv::imwrite(std::string(dir) + "/mismatch_diff.png", diff);
   }
   geo::Vec6 offset;
-  offset << 0.3, -0.3, 0.3, 0.3 * kDeg, -0.3 * kDeg, 0.3 * kDeg;
+  offset << 0.3, -0.3, 0.3, 0.3 * kDegToRad, -0.3 * kDegToRad, 0.3 * kDegToRad;
   geo::Vec6 sigma;
-  sigma << 0.3, 0.3, 0.3, 0.3 * kDeg, 0.3 * kDeg, 0.3 * kDeg;
+  sigma << 0.3, 0.3, 0.3, 0.3 * kDegToRad, 0.3 * kDegToRad, 0.3 * kDegToRad;
   // The occlusion check cannot tell an unmodelled airframe from an occluder: it refuses the
   // mismatched frame (the scenario precontact_nav_mismatch.yaml turns it off, as here).
   {
@@ -80,8 +81,8 @@ TEST(ModelMismatch, TrackingUpdateIsBiasedNotDivergent) {
   ASSERT_TRUE(r.ok()) << r.reason;
   {
     const geo::Vec6 e = r.measurement.pose.boxminus(truth);
-    std::printf("error %.3f %.3f %.3f m %.3f %.3f %.3f deg\n", e(0), e(1), e(2), e(3) / kDeg,
-                e(4) / kDeg, e(5) / kDeg);
+    std::printf("error %.3f %.3f %.3f m %.3f %.3f %.3f deg\n", e(0), e(1), e(2), e(3) / kDegToRad,
+                e(4) / kDegToRad, e(5) / kDegToRad);
     // The FlightGear airframe is ~10% larger: seen at range rho it looks like ours at about
     // rho / 1.1, a bias along the boresight (camera z) of up to 10% of the range to the
     // middle of the airframe (the rotation pivot, ~41 m here), with the shape difference
@@ -90,7 +91,7 @@ TEST(ModelMismatch, TrackingUpdateIsBiasedNotDivergent) {
     const double range_m = (truth.s_c + truth.C_L_c * UpdateConfig{}.rotation_pivot_L_m).norm();
     EXPECT_LT(e.head<2>().norm(), 0.5);
     EXPECT_LT(std::abs(e(2)), 0.1 * range_m);
-    EXPECT_LT(e.tail<3>().norm() / kDeg, 2.0);
+    EXPECT_LT(e.tail<3>().norm() / kDegToRad, 2.0);
   }
 }
 

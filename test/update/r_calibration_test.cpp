@@ -1,6 +1,7 @@
 // Calibration of the Gauss-Newton R: over many tracking updates the measurement error (the
 // measured pose boxminus the pose the frame was rendered at) normalised by the reported R must
 // have unit variance per degree of freedom, e^T R^-1 e ~ chi2(6), mean 6.
+#include <prenav/geo/units.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/update/image_update.hpp>
 
@@ -13,10 +14,10 @@
 #include <memory>
 #include <random>
 
+using prenav::geo::kDegToRad;
+
 namespace prenav::update {
 namespace {
-
-using testing::kDeg;
 
 testing::TankerRig& rig() { return testing::tanker_rig(); }
 
@@ -24,7 +25,7 @@ geo::Vec6 draw(std::mt19937_64& rng, double sigma_m, double sigma_deg) {
   std::normal_distribution<double> n(0.0, 1.0);
   geo::Vec6 d;
   for (int k = 0; k < 3; ++k) d(k) = sigma_m * n(rng);
-  for (int k = 3; k < 6; ++k) d(k) = sigma_deg * kDeg * n(rng);
+  for (int k = 3; k < 6; ++k) d(k) = sigma_deg * kDegToRad * n(rng);
   return d;
 }
 
@@ -44,7 +45,7 @@ Calibration calibrate(const geo::RelativePose& base, int n, std::uint64_t seed,
   UpdateConfig cfg;
   ImageUpdater updater(cfg, rig().pyramid->levels());
   geo::Vec6 sigma_prior;
-  sigma_prior << 0.03, 0.03, 0.03, 0.05 * kDeg, 0.05 * kDeg, 0.05 * kDeg;
+  sigma_prior << 0.03, 0.03, 0.03, 0.05 * kDegToRad, 0.05 * kDegToRad, 0.05 * kDegToRad;
   const geo::Mat6 P = sigma_prior.cwiseAbs2().asDiagonal();
   Calibration c;
   for (int i = 0; i < n; ++i) {
@@ -73,8 +74,9 @@ Calibration calibrate(const geo::RelativePose& base, int n, std::uint64_t seed,
           "e/sig %6.2f %6.2f %6.2f %6.2f %6.2f %6.2f  sig %.4f %.4f %.4f m %.4f %.4f %.4f deg\n",
           e(0) / std::sqrt(R(0, 0)), e(1) / std::sqrt(R(1, 1)), e(2) / std::sqrt(R(2, 2)),
           e(3) / std::sqrt(R(3, 3)), e(4) / std::sqrt(R(4, 4)), e(5) / std::sqrt(R(5, 5)),
-          std::sqrt(R(0, 0)), std::sqrt(R(1, 1)), std::sqrt(R(2, 2)), std::sqrt(R(3, 3)) / kDeg,
-          std::sqrt(R(4, 4)) / kDeg, std::sqrt(R(5, 5)) / kDeg);
+          std::sqrt(R(0, 0)), std::sqrt(R(1, 1)), std::sqrt(R(2, 2)),
+          std::sqrt(R(3, 3)) / kDegToRad, std::sqrt(R(4, 4)) / kDegToRad,
+          std::sqrt(R(5, 5)) / kDegToRad);
     }
   }
   c.mean_chi2 /= c.n;
@@ -103,7 +105,7 @@ TEST(RCalibration, NormalisedErrorsHaveUnitVarianceOnAverage) {
         k, k % 2 == 0 ? "pre-contact" : "contact", k >= 2 ? ", noisy" : "", c.mean_chi2, c.n,
         c.var_normalised(0), c.var_normalised(1), c.var_normalised(2), c.var_normalised(3),
         c.var_normalised(4), c.var_normalised(5), c.rms_error(0), c.rms_error(1), c.rms_error(2),
-        c.rms_error(3) / kDeg, c.rms_error(4) / kDeg, c.rms_error(5) / kDeg);
+        c.rms_error(3) / kDegToRad, c.rms_error(4) / kDegToRad, c.rms_error(5) / kDegToRad);
     EXPECT_GT(c.mean_chi2, 3.0) << k;
     EXPECT_LT(c.mean_chi2, 12.0) << k;
     pooled += c.mean_chi2 / 4.0;

@@ -3,6 +3,7 @@
 // KC-135R-like tanker, as RelativePose values, and the 320x256 test camera.
 #include <prenav/dynamics/formation.hpp>
 #include <prenav/geo/relative_pose.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/render/camera.hpp>
 #include <prenav/render/model.hpp>
 #include <prenav/update/pose_renderer.hpp>
@@ -12,15 +13,15 @@
 #include <string>
 #include <vector>
 
-namespace prenav::update::testing {
+using prenav::geo::kDegToRad;
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
+namespace prenav::update::testing {
 
 /// The relative pose seen by a camera at p_cam_L (lead frame) whose boresight is the lead's x
 /// axis pitched up by pitch_up_rad (the wing holds the lead's attitude; the thesis's camera
 /// is mounted +28 deg, section 2.10).
-inline geo::RelativePose camera_pose(const geo::Vec3& p_cam_L, double pitch_up_rad = 28 * kDeg) {
+inline geo::RelativePose camera_pose(const geo::Vec3& p_cam_L,
+                                     double pitch_up_rad = 28 * kDegToRad) {
   const double c = std::cos(pitch_up_rad), s = std::sin(pitch_up_rad);
   const geo::Vec3 z_c(c, 0.0, -s);       // boresight: forward and up (lead z is down)
   const geo::Vec3 x_c(0.0, 1.0, 0.0);    // image right = lead right
@@ -61,7 +62,7 @@ inline render::CameraIntrinsics test_camera() {
 /// The 2 m / 2 deg prediction error of issue 5's tests, signs mixed.
 inline geo::Vec6 test_offset() {
   geo::Vec6 d;
-  d << 2.0, -2.0, 2.0, 2.0 * kDeg, -2.0 * kDeg, 2.0 * kDeg;
+  d << 2.0, -2.0, 2.0, 2.0 * kDegToRad, -2.0 * kDegToRad, 2.0 * kDegToRad;
   return d;
 }
 
@@ -94,7 +95,8 @@ inline cv::Mat tanker_frame(const geo::RelativePose& truth) {
 /// A diagonal pose covariance: sigma_m on each position axis, sigma_deg on each rotation.
 inline geo::Mat6 diagonal_pose_covariance(double sigma_m, double sigma_deg) {
   geo::Vec6 s;
-  s << sigma_m, sigma_m, sigma_m, sigma_deg * kDeg, sigma_deg * kDeg, sigma_deg * kDeg;
+  s << sigma_m, sigma_m, sigma_m, sigma_deg * kDegToRad, sigma_deg * kDegToRad,
+      sigma_deg * kDegToRad;
   return s.cwiseAbs2().asDiagonal();
 }
 

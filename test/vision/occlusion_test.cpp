@@ -1,5 +1,6 @@
 // The occlusion check (vision/occlusion.hpp) on synthetic OpenCV-drawn images: a tanker-like
 // silhouette (fuselage 140, engines 200 on a 0 sky, the model's IR levels) at 320x256.
+#include <prenav/geo/units.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/vision/occlusion.hpp>
 
@@ -8,10 +9,10 @@
 
 #include <cmath>
 
+using prenav::geo::kPi;
+
 namespace prenav::vision {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 cv::Mat tanker(int dx = 0) {
   cv::Mat img = cv::Mat::zeros(256, 320, CV_8UC1);

@@ -12,6 +12,8 @@
 // a rotating frame plus the gravity at its own position).
 #include <prenav/dynamics/rigid_trajectory.hpp>
 #include <prenav/geo/rotation.hpp>
+#include <prenav/geo/units.hpp>
+#include <prenav/io/enum_names.hpp>
 
 #include <Eigen/Core>
 
@@ -20,6 +22,8 @@
 namespace prenav::dynamics {
 
 enum class FormationPosition { kPrecontact, kContact };
+inline constexpr io::EnumName<FormationPosition> kFormationPositionNames[] = {
+    {FormationPosition::kPrecontact, "precontact"}, {FormationPosition::kContact, "contact"}};
 
 /// KC-135R-like tanker boom and a receiver receptacle: all the formation geometry constants.
 /// Lead body frame L: origin at the nose tip on the fuselage centreline, x forward, y right,
@@ -30,7 +34,7 @@ struct FormationGeometry {
   // horizontal, reaches the nozzle boom_length_m away (thesis 2.8 contact position).
   Eigen::Vector3d boom_pivot_L_m{-30.0, 0.0, 1.8};
   double boom_length_m = 12.0;
-  double boom_elevation_rad = 30.0 * 3.14159265358979323846 / 180.0;
+  double boom_elevation_rad = 30.0 * geo::kDegToRad;
   // The receiver's refuelling receptacle in its own body frame W (x fwd, y right, z down),
   // relative to the wing body origin: on the upper fuselage ahead of the origin.
   Eigen::Vector3d receptacle_W_m{2.0, 0.0, -0.5};
@@ -67,6 +71,11 @@ struct FormationOffset {
   Eigen::Vector3d r_dot_L_m_per_s = Eigen::Vector3d::Zero();
   Eigen::Vector3d r_ddot_L_m_per_s2 = Eigen::Vector3d::Zero();
 };
+
+inline constexpr io::EnumName<FormationSchedule::Mode> kFormationModeNames[] = {
+    {FormationSchedule::Mode::kPrecontact, "precontact"},
+    {FormationSchedule::Mode::kContact, "contact"},
+    {FormationSchedule::Mode::kTransition, "transition"}};
 
 /// r_L(t) of a schedule. A transition blends with the septic "smootherstep"
 /// s = 35 tau^4 - 84 tau^5 + 70 tau^6 - 20 tau^7, whose first three derivatives vanish at both

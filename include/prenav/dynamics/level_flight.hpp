@@ -15,6 +15,7 @@
 // gravity magnitude at the start point); the small lateral specific force left by Earth
 // rotation and transport rate is part of f_ib_b, which is exact for the motion described.
 #include <prenav/dynamics/rigid_trajectory.hpp>
+#include <prenav/geo/units.hpp>
 
 #include <Eigen/Core>
 
@@ -22,11 +23,9 @@
 
 namespace prenav::dynamics {
 
-inline constexpr double kRadPerDeg = 3.14159265358979323846 / 180.0;
-
 struct LevelFlightConfig {
-  double lat_rad = 39.78 * kRadPerDeg;  // start point (at t0_s), near Dayton OH
-  double lon_rad = -84.05 * kRadPerDeg;
+  double lat_rad = 39.78 * geo::kDegToRad;  // start point (at t0_s), near Dayton OH
+  double lon_rad = -84.05 * geo::kDegToRad;
   double h_m = 7620.0;           // height above the ellipsoid, held (25,000 ft)
   double heading_rad = 0.0;      // true heading (= ground track, no wind) at t0_s
   double speed_m_per_s = 200.0;  // ground speed

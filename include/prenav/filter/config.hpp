@@ -3,6 +3,7 @@
 // (3.1)-(3.4), initial uncertainties (Table 4.2), camera mount (2.42)-(2.43) and rates.
 // SI inside; the YAML file (config/filter.yaml) carries degrees and the units in the key names.
 #include <prenav/filter/state.hpp>
+#include <prenav/geo/units.hpp>
 #include <prenav/ins/imu_model.hpp>
 
 #include <string>
@@ -30,9 +31,9 @@ struct LeadModelConfig {
   double psd_vy_m2_per_s3 = 2.5e-3;  // white-noise PSD driving v_y (3.10)
   double psd_vz_m2_per_s3 = 2.5e-3;  // white-noise PSD driving v_z (3.11)
   double tau_roll_s = 10.0;          // (3.12)
-  double sigma_roll_rad = 0.5 * 3.14159265358979323846 / 180.0;
+  double sigma_roll_rad = 0.5 * geo::kDegToRad;
   double tau_pitch_s = 10.0;  // (3.13)
-  double sigma_pitch_rad = 0.3 * 3.14159265358979323846 / 180.0;
+  double sigma_pitch_rad = 0.3 * geo::kDegToRad;
   double g_m_per_s2 = 9.80665;  // g of the turn kinematics (3.14)
 
   // Driving PSDs of the Gauss-Markov processes, 2 sigma^2 / tau.
@@ -49,8 +50,8 @@ struct LeadModelConfig {
 struct InitialUncertainty {
   double position_m = 5.0;
   double velocity_m_per_s = 0.1;
-  double roll_pitch_rad = 1.0 * 3.14159265358979323846 / 180.0;
-  double heading_rad = 5.0 * 3.14159265358979323846 / 180.0;
+  double roll_pitch_rad = 1.0 * geo::kDegToRad;
+  double heading_rad = 5.0 * geo::kDegToRad;
 };
 
 /// Measurement integrity (filter/health.hpp): the NIS gate on relative-pose measurements and
@@ -83,8 +84,8 @@ struct FilterConfig {
   ins::ImuErrorModel imu;  // wing IMU (3.1)-(3.4); scale factors are not estimated
   InitialUncertainty initial;
   IntegrityConfig integrity;
-  CameraMount camera = CameraMount::from_boresight_rpy(
-      Vec3(5.0, 0.0, 0.3), Vec3(0.0, 28.0 * 3.14159265358979323846 / 180.0, 0.0));
+  CameraMount camera =
+      CameraMount::from_boresight_rpy(Vec3(5.0, 0.0, 0.3), Vec3(0.0, 28.0 * geo::kDegToRad, 0.0));
 
   /// The 24x24 initial covariance: Table 4.2 for both aircraft, IMU bias sigmas.
   Mat24 initial_covariance() const;

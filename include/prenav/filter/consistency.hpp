@@ -7,14 +7,14 @@
 
 namespace prenav::filter {
 
-/// Standard normal quantile, Acklam's rational approximation with one Halley refinement
-/// step (absolute error < 1e-12 on (1e-12, 1 - 1e-12)).
-double normal_quantile(double p);
+/// The regularised lower incomplete gamma function P(a, x) (the chi-square CDF is
+/// P(k / 2, x / 2)).
+double gamma_p(double a, double x);
 
-/// Chi-square quantile with `dof` degrees of freedom by the Wilson-Hilferty approximation
-/// dof (1 - 2/(9 dof) + z_p sqrt(2/(9 dof)))^3; relative error < 1e-3 for dof >= 6 at the
-/// 2.5 % and 97.5 % points, < 1e-5 for dof >= 100 (the sizes the NEES/NIS tests use).
-double chi2_quantile(double p, double dof);
+/// The quantile q of chi-square with k degrees of freedom: P(k / 2, x / 2) = q inverted by
+/// bisection to 1e-12 relative. The one chi-square quantile of the project: NEES and NIS
+/// bounds in the summaries and the tests.
+double chi2_quantile(double q, double k);
 
 /// e^T P^-1 e, computed on the correlation matrix (P scaled by its diagonal) so that states
 /// of very different units (metres and 1e-8 rad/s gyro biases) do not ruin the conditioning.

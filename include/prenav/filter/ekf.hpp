@@ -74,6 +74,23 @@ class RelativeNavFilter {
   /// The analytical measurement Jacobian at the current nominal.
   Mat6x24 H() const;
 
+  /// Everything propagate(), propagate_covariance(), update() and inflate_covariance() change,
+  /// in fixed-size members: the filter at one instant. The navigator (nav/navigator.hpp) keeps
+  /// a ring of them to apply a delayed measurement at its capture time; restoring one and
+  /// repeating the same calls repeats the same arithmetic, bit for bit. No heap allocation.
+  struct Snapshot {
+    NominalState x;
+    ins::StrapdownHistory ins_history;
+    Mat24 P = Mat24::Zero();
+    double pending_dt_s = 0.0;
+    Vec3 dv_n_sum = Vec3::Zero();
+    Mat3 C_e_n = Mat3::Identity();
+    int covariance_repairs = 0;
+    bool covariance_finite = true;
+  };
+  void snapshot(Snapshot& out) const;
+  void restore(const Snapshot& s);
+
   const NominalState& nominal() const { return x_; }
   const Mat24& covariance() const { return P_; }
   double covariance_time_s() const { return x_.wing.t_s - pending_dt_s_; }

@@ -13,6 +13,7 @@
 //      converge - or yields z, and monitor.update(filter, z) gates and applies it.
 #include <prenav/filter/config.hpp>
 #include <prenav/filter/ekf.hpp>
+#include <prenav/io/enum_names.hpp>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -29,6 +30,11 @@ enum class UpdateHealth {
   kNoTarget,      // no measurement: the frame shows no tanker (blank, featureless, outside)
   kSearchFailed,  // no measurement: the image update's search did not converge
 };
+inline constexpr io::EnumName<UpdateHealth> kUpdateHealthNames[] = {
+    {UpdateHealth::kAccepted, "accepted"},
+    {UpdateHealth::kGated, "gated"},
+    {UpdateHealth::kNoTarget, "no_target"},
+    {UpdateHealth::kSearchFailed, "search_failed"}};
 const char* health_name(UpdateHealth h);
 
 struct HealthCounts {

@@ -143,6 +143,11 @@ RelativeNavSolution relative_solution(const NominalState& x);
 /// Jacobians of the 6-vector relative-pose errors of relative_solution() w.r.t. dx.
 Mat6x24 relative_jacobian_W(const NominalState& x);
 Mat6x24 relative_jacobian_n(const NominalState& x);
+/// The velocity of the lead relative to the wing over the Earth, resolved in W:
+/// v_LW_W = C_e_W (v_L_e - v_W_e) (not d/dt p_LW_W, which adds the wing's rotation term).
+Vec3 relative_velocity_W(const NominalState& x);
+/// Its Jacobian w.r.t. dx (true minus estimate, as relative_jacobian_W).
+Eigen::Matrix<double, 3, kStateDim> relative_velocity_jacobian_W(const NominalState& x);
 /// The 6-vector error [dp; dphi] (W frame) of `estimate` w.r.t. `truth` (true minus estimate).
 Vec6 relative_error_W(const RelativeNavSolution& truth, const RelativeNavSolution& estimate);
 

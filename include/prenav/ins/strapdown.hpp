@@ -78,6 +78,11 @@ class Strapdown {
   /// corrections between samples of one continuous IMU stream. The stored increments are
   /// sensor quantities, unaffected by a state correction.
   void set_state(const NavState& state) { state_ = state; }
+  /// Restore a state and its increment history exactly (a snapshot of this mechanization).
+  void restore(const NavState& state, const StrapdownHistory& history) {
+    state_ = state;
+    history_ = history;
+  }
 
  private:
   NavState state_;

@@ -4,6 +4,8 @@
 // user can fix the file without reading code. Readers record which keys they took; finish()
 // refuses any key nobody took, suggesting the nearest valid one (a typo must never be
 // silently ignored in a navigation config).
+#include <prenav/io/enum_names.hpp>
+
 #include <Eigen/Core>
 
 #include <memory>
@@ -73,13 +75,31 @@ class ConfigNode {
   double get_in_range(const std::string& key, double lo, double hi) const;
   /// An integer in [lo, hi]; a fractional number is refused, not truncated.
   int get_int_in_range(const std::string& key, int lo, int hi) const;
+  /// The same, optional: the fallback when the key is absent (the fallback itself is not
+  /// range-checked), the range check when it is present.
+  double get_nonnegative_or(const std::string& key, double fallback) const;
+  double get_positive_or(const std::string& key, double fallback) const;
+  double get_in_range_or(const std::string& key, double lo, double hi, double fallback) const;
+  int get_int_in_range_or(const std::string& key, int lo, int hi, int fallback) const;
   /// One of the listed words.
   std::string get_choice(const std::string& key, const std::vector<std::string>& choices) const;
   std::string get_choice_or(const std::string& key, const std::vector<std::string>& choices,
                             const std::string& fallback) const;
+  /// One of the words of an enum's name table (io/enum_names.hpp), as its value.
+  template <typename E, std::size_t N>
+  E get_enum(const std::string& key, const EnumName<E> (&table)[N]) const {
+    return *value_of(table, get_choice(key, names_of(table)));
+  }
+  template <typename E, std::size_t N>
+  E get_enum_or(const std::string& key, const EnumName<E> (&table)[N], E fallback) const {
+    return has(key) ? get_enum(key, table) : fallback;
+  }
   /// A sequence of exactly n numbers ([1, 2, 3]).
   Eigen::VectorXd get_vector(const std::string& key, int n) const;
   Eigen::Vector3d get_vec3(const std::string& key) const;
+  Eigen::VectorXd get_vector_or(const std::string& key, int n,
+                                const Eigen::VectorXd& fallback) const;
+  Eigen::Vector3d get_vec3_or(const std::string& key, const Eigen::Vector3d& fallback) const;
 
   /// Refuse every key of this mapping that no getter took (with the nearest valid key, by
   /// edit distance, suggested). Call after reading a mapping completely.

@@ -39,6 +39,7 @@
 // processes what came before it, keeps those results and then reports the issue. Never a crash.
 #include <prenav/filter/state.hpp>
 #include <prenav/ins/imu_sample.hpp>
+#include <prenav/io/enum_names.hpp>
 #include <prenav/render/camera.hpp>
 
 #include <Eigen/Core>
@@ -55,6 +56,8 @@
 namespace prenav::io {
 
 enum class BadInputPolicy { kFail, kSkip };
+inline constexpr EnumName<BadInputPolicy> kBadInputPolicyNames[] = {
+    {BadInputPolicy::kFail, "fail"}, {BadInputPolicy::kSkip, "skip"}};
 const char* policy_name(BadInputPolicy p);
 BadInputPolicy policy_from_name(const std::string& name);  // std::invalid_argument if unknown
 

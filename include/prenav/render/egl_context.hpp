@@ -8,6 +8,8 @@
 // OpenGL 4.5 core, falling back to 3.3 core. All GL and EGL entry points go through libepoxy.
 //
 // Every failure throws EglError naming the EGL call that failed and its EGL error code.
+#include <prenav/io/enum_names.hpp>
+
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -15,6 +17,10 @@
 namespace prenav::render {
 
 enum class EglPlatform { Auto, Surfaceless, Device };
+inline constexpr io::EnumName<EglPlatform> kEglPlatformNames[] = {
+    {EglPlatform::Auto, "auto"},
+    {EglPlatform::Surfaceless, "surfaceless"},
+    {EglPlatform::Device, "device"}};
 
 /// "auto" / "surfaceless" / "device" (the words config files use).
 EglPlatform egl_platform_from_string(const std::string& word);

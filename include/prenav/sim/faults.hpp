@@ -25,6 +25,8 @@
 //
 // One uniform draw per frame (from the run's own fault stream) picks at most one random fault,
 // so the fault sequence of a run is a function of the run seed alone.
+#include <prenav/eval/run_log.hpp>
+
 #include <opencv2/core.hpp>
 
 #include <random>
@@ -36,14 +38,11 @@ class ConfigNode;
 
 namespace prenav::sim {
 
-enum class FrameFault { kNone, kBlank, kOccluded, kStale, kDropout };
-const char* fault_name(FrameFault f);
+using eval::corrupted;
+using eval::fault_name;
+using eval::FrameFault;
 /// The fault named `name` (as fault_name writes it); std::invalid_argument otherwise.
 FrameFault fault_from_name(const std::string& name);
-/// Blank, occluded and stale frames are corrupted: an estimator must not accept them.
-inline bool corrupted(FrameFault f) {
-  return f == FrameFault::kBlank || f == FrameFault::kOccluded || f == FrameFault::kStale;
-}
 
 /// A time window [start_s, start_s + duration_s) relative to the scenario's start.
 struct TimeWindow {
@@ -74,6 +73,9 @@ struct FaultConfig {
            image_dropout.duration_s > 0.0 || imu_dropout.duration_s > 0.0;
   }
 };
+
+inline constexpr io::EnumName<FaultConfig::Occluder> kOccluderNames[] = {
+    {FaultConfig::Occluder::kGlare, "glare"}, {FaultConfig::Occluder::kBoom, "boom"}};
 
 /// Read a `faults` mapping (see above); ConfigError for every invalid value. `duration_s`
 /// is the scenario's: windows must start inside it.

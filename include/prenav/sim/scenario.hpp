@@ -41,17 +41,24 @@
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/filter/config.hpp>
 #include <prenav/geo/relative_pose.hpp>
+#include <prenav/io/dataset.hpp>
+#include <prenav/nav/navigator.hpp>
 #include <prenav/render/batch_renderer.hpp>
+#include <prenav/replay/replay.hpp>
 #include <prenav/sim/faults.hpp>
 #include <prenav/update/image_update.hpp>
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace prenav::sim {
 
 enum class SensorKind { kNone, kSynthetic, kImage };
+inline constexpr io::EnumName<SensorKind> kSensorNames[] = {{SensorKind::kNone, "none"},
+                                                            {SensorKind::kSynthetic, "synthetic"},
+                                                            {SensorKind::kImage, "image"}};
 const char* sensor_name(SensorKind kind);
 
 struct InitialErrorConfig {
@@ -103,6 +110,22 @@ struct Scenario {
   SyntheticSensorConfig synthetic;
   ImageSensorConfig image;
 };
+
+/// The navigator a scenario's runs drive (kSynchronous: the simulator measures each frame
+/// before it moves on), and its image part: the prediction model, renderer and update, with
+/// the truth jitter added to R when add_to_R.
+nav::NavigatorConfig navigator_config(const Scenario& s);
+nav::ImageConfig navigator_image_config(const ImageSensorConfig& c);
+
+/// The replay of a dataset this scenario recorded (prenav_sim --write-dataset): its filter and
+/// image update, named after it.
+replay::ReplayConfig replay_config_of(const Scenario& s);
+
+/// The imu0/sensor.yaml of a scenario's IMU (rate, Kalibr noise, preset name) and the
+/// cam0/sensor.yaml of its image sensor (none unless the sensor is `image`), for
+/// io::DatasetWriter.
+io::ImuSensorInfo imu_sensor_info(const Scenario& s);
+std::optional<io::CameraSensorInfo> camera_sensor_info(const Scenario& s);
 
 /// Read and validate a scenario file. Model paths are resolved relative to the file; the IMU
 /// preset is looked up in the file's folder, its parent, then `config_dirs`.

@@ -23,6 +23,7 @@
 // Failures are statuses with a reason, never exceptions (an exception means misuse: a
 // renderer pyramid that lacks a configured level).
 #include <prenav/geo/relative_pose.hpp>
+#include <prenav/io/enum_names.hpp>
 #include <prenav/update/pose_renderer.hpp>
 #include <prenav/vision/metrics.hpp>
 #include <prenav/vision/occlusion.hpp>
@@ -40,6 +41,10 @@ class ConfigNode;
 namespace prenav::update {
 
 enum class SearchKind { kThesis, kGaussNewton, kSigmaPoint };
+inline constexpr io::EnumName<SearchKind> kSearchNames[] = {
+    {SearchKind::kThesis, "thesis"},
+    {SearchKind::kGaussNewton, "gauss_newton"},
+    {SearchKind::kSigmaPoint, "sigma_point"}};
 const char* search_name(SearchKind kind);
 SearchKind search_from_name(const std::string& name);  // std::invalid_argument if unknown
 std::vector<std::string> search_names();
@@ -55,6 +60,16 @@ enum class UpdateStatus {
   kUnobservable,     // the final information matrix is singular: no finite R
   kOccluded,         // the best render leaves a compact part of the frame unexplained
 };
+inline constexpr io::EnumName<UpdateStatus> kUpdateStatusNames[] = {
+    {UpdateStatus::kOk, "ok"},
+    {UpdateStatus::kInvalidFrame, "invalid_frame"},
+    {UpdateStatus::kNoTarget, "no_target"},
+    {UpdateStatus::kAllTilesEmpty, "all_tiles_empty"},
+    {UpdateStatus::kLostTarget, "lost_target"},
+    {UpdateStatus::kIterationCap, "iteration_cap"},
+    {UpdateStatus::kCovarianceNotPd, "covariance_not_pd"},
+    {UpdateStatus::kUnobservable, "unobservable"},
+    {UpdateStatus::kOccluded, "occluded"}};
 const char* status_name(UpdateStatus status);
 
 struct ThesisSearchConfig {
@@ -65,6 +80,10 @@ struct ThesisSearchConfig {
   enum class RFit { kGaussian, kParabola } r_fit = RFit::kGaussian;
   int downscale = 1;  // which renderer of the pyramid
 };
+
+inline constexpr io::EnumName<ThesisSearchConfig::RFit> kRFitNames[] = {
+    {ThesisSearchConfig::RFit::kGaussian, "gaussian"},
+    {ThesisSearchConfig::RFit::kParabola, "parabola"}};
 
 struct GaussNewtonConfig {
   // Coarse to fine: levels L use downscales 2^(L-1), ..., 2, 1; each needs a renderer.
@@ -92,9 +111,9 @@ struct GaussNewtonConfig {
   // uses d times these (one step moves edges by a fraction of that level's pixel).
   geo::Vec6 fd_step =
       (geo::Vec6() << 0.05, 0.05, 0.2, 1.7453292519943e-3, 1.7453292519943e-3, 1.7453292519943e-3)
-          .finished();                 // 0.1 deg
-  double lambda0 = 1e-3;               // Marquardt damping, relative to diag(J^T J)
-  double step_tolerance = 0.05;        // converged when every |step_k| < tol * fd_step_k * d
+          .finished();           // 0.1 deg to 14 digits (the calibrated searches' exact value)
+  double lambda0 = 1e-3;         // Marquardt damping, relative to diag(J^T J)
+  double step_tolerance = 0.05;  // converged when every |step_k| < tol * fd_step_k * d
   double coarse_step_tolerance = 0.5;  // the same, on the levels before the finest
   double max_step_sigma = 2.0;         // trust region: |step| <= this many prior sigmas per axis
   // Acquisition (a prior wider than the coarsest level's basin, e.g. thesis 4.2.2's 5 m / 2 deg
@@ -144,7 +163,7 @@ struct UpdateConfig {
   geo::Vec6 r_floor_sigma =
       (geo::Vec6() << 0.001, 0.001, 0.002, 3.4906585039887e-5, 3.4906585039887e-5,
        3.4906585039887e-5)
-          .finished();  // 0.002 deg
+          .finished();  // 0.002 deg to 14 digits (the calibration's exact value)
   // Model uncertainty, added to R (every search): how well the predicted model represents the
   // real tanker. A model (1 + e) times the real one about its origin renders exactly like the
   // real one at s_c / (1 + e): the measured s_c is biased by -e s_c, so a scale sigma of

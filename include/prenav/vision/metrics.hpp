@@ -15,6 +15,8 @@
 //
 // A constant image (an empty sky, a tile where the tanker left the view) has no normalised
 // form: its feature image is marked empty and it gets no score.
+#include <prenav/io/enum_names.hpp>
+
 #include <opencv2/core.hpp>
 
 #include <limits>
@@ -28,6 +30,10 @@ class ConfigNode;
 namespace prenav::vision {
 
 enum class Metric { kSsd, kGradient, kGradientThreshold };
+inline constexpr io::EnumName<Metric> kMetricNames[] = {
+    {Metric::kSsd, "ssd"},
+    {Metric::kGradient, "gradient"},
+    {Metric::kGradientThreshold, "gradient_threshold"}};
 
 /// "ssd", "gradient", "gradient_threshold".
 const char* metric_name(Metric metric);

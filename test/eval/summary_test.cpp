@@ -1,7 +1,8 @@
-// Ensemble statistics, the chi-square quantiles, the run CSV round trip and shard bookkeeping.
-#include <prenav/sim/monte_carlo.hpp>
-#include <prenav/sim/progress.hpp>
-#include <prenav/sim/summary.hpp>
+// Ensemble statistics, the chi-square quantiles, the run CSV round trip and the shard merge.
+#include <prenav/eval/merge.hpp>
+#include <prenav/eval/run_log.hpp>
+#include <prenav/eval/summary.hpp>
+#include <prenav/filter/consistency.hpp>
 
 #include <gtest/gtest.h>
 
@@ -12,8 +13,10 @@
 #include <random>
 #include <set>
 
-namespace prenav::sim {
+namespace prenav::eval {
 namespace {
+
+using filter::chi2_quantile;
 
 namespace fs = std::filesystem;
 
@@ -42,7 +45,8 @@ RunResult random_run(int index, std::uint64_t seed, int epochs) {
     s.nees = std::exp(n(rng));
     s.nis = k == 0 ? std::numeric_limits<double>::quiet_NaN() : n(rng) * n(rng);
     s.latency_ms = k == 0 ? std::numeric_limits<double>::quiet_NaN() : 100.0 + n(rng);
-    s.status = k == 0 ? "none" : (k % 5 == 0 ? "no_target" : "ok");
+    s.status = k == 0 ? nav::FrameOutcome::kNone
+                      : (k % 5 == 0 ? nav::FrameOutcome::kNoTarget : nav::FrameOutcome::kAccepted);
     r.samples.push_back(s);
   }
   return r;
@@ -119,21 +123,6 @@ TEST(Summarize, RefusesRunsWithDifferentEpochs) {
                std::runtime_error);
 }
 
-TEST(Shards, AreDisjointAndCoverEveryRun) {
-  std::set<int> all;
-  std::size_t total = 0;
-  for (int i = 0; i < 4; ++i) {
-    for (int r : shard_runs(30, i, 4)) all.insert(r);
-    total += shard_runs(30, i, 4).size();
-  }
-  EXPECT_EQ(total, 30u);
-  EXPECT_EQ(all.size(), 30u);
-  EXPECT_EQ(*all.rbegin(), 29);
-  EXPECT_THROW(shard_runs(30, 4, 4), std::invalid_argument);
-  EXPECT_NE(run_seed(1, 0), run_seed(1, 1));
-  EXPECT_NE(run_seed(1, 0), run_seed(2, 0));
-}
-
 TEST(Merge, RefusesAMissingRunAndADuplicate) {
   const fs::path root = fs::path(PRENAV_BINARY_DIR) / "test_output" / "merge";
   fs::remove_all(root);
@@ -159,10 +148,5 @@ TEST(Merge, RefusesAMissingRunAndADuplicate) {
   EXPECT_THROW(merge_shards({a, c}, nullptr), std::runtime_error);  // run 2 twice
 }
 
-TEST(ProgressBar, ShowsCountAndEta) {
-  EXPECT_EQ(ProgressBar::text(3, 30, 12.0, "runs", 10), "[#.........] 3/30 runs  0:12  ETA 1:48");
-  EXPECT_EQ(ProgressBar::text(30, 30, 125.0, "runs", 4), "[####] 30/30 runs  2:05");
-}
-
 }  // namespace
-}  // namespace prenav::sim
+}  // namespace prenav::eval
