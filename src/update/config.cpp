@@ -1,0 +1,142 @@
+#include <prenav/geo/units.hpp>
+#include <prenav/io/config.hpp>
+#include <prenav/update/image_update.hpp>
+
+#include <cmath>
+
+namespace prenav::update {
+
+// ---- names ----------------------------------------------------------------------------
+
+const char* search_name(SearchKind kind) { return io::name_of(kSearchNames, kind); }
+
+std::vector<std::string> search_names() { return io::names_of(kSearchNames); }
+
+SearchKind search_from_name(const std::string& name) {
+  return io::parse_name(kSearchNames, name, "search");
+}
+
+const char* status_name(UpdateStatus status) { return io::name_of(kUpdateStatusNames, status); }
+
+// ---- configuration ---------------------------------------------------------------------
+
+namespace {
+geo::Vec6 read_pose_vector(const io::ConfigNode& node, const std::string& position_key,
+                           const std::string& attitude_key, const geo::Vec6& fallback) {
+  geo::Vec6 v = fallback;
+  v.head<3>() = node.get_vec3_or(position_key, fallback.head<3>());
+  if (node.has(attitude_key)) v.tail<3>() = node.get_vec3(attitude_key) * geo::kDegToRad;
+  for (int k = 0; k < 6; ++k) {
+    if (!(v(k) > 0.0) || !std::isfinite(v(k))) {
+      node.fail(k < 3 ? position_key : attitude_key, "every component must be > 0");
+    }
+  }
+  return v;
+}
+}  // namespace
+
+UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
+  UpdateConfig c;
+  c.search = node.get_enum_or("search", kSearchNames, c.search);
+  if (node.has("metric")) c.metric = vision::MetricConfig::from_config(node.child("metric"));
+  c.rotation_pivot_L_m = node.get_vec3_or("rotation_pivot_L_m", c.rotation_pivot_L_m);
+  c.min_frame_stddev = node.get_nonnegative_or("min_frame_stddev", c.min_frame_stddev);
+  c.min_correlation = node.get_in_range_or("min_correlation", -1.0, 1.0, c.min_correlation);
+  c.model_scale_sigma = node.get_in_range_or("model_scale_sigma", 0.0, 1.0, c.model_scale_sigma);
+  if (node.has("model_attitude_sigma_deg"))
+    c.model_attitude_sigma =
+        node.get_in_range("model_attitude_sigma_deg", 0.0, 90.0) * geo::kDegToRad;
+  if (node.has("occlusion")) {
+    c.occlusion = vision::OcclusionConfig::from_config(node.child("occlusion"));
+  }
+  if (node.has("r_floor")) {
+    const io::ConfigNode f = node.child("r_floor");
+    c.r_floor_sigma =
+        read_pose_vector(f, "sigma_position_m", "sigma_attitude_deg", c.r_floor_sigma);
+    f.finish();
+  }
+  if (node.has("thesis")) {
+    const io::ConfigNode t = node.child("thesis");
+    ThesisSearchConfig& th = c.thesis;
+    th.coarse_metric = t.get_enum_or("coarse_metric", vision::kMetricNames, th.coarse_metric);
+    th.fine_metric = t.get_enum_or("fine_metric", vision::kMetricNames, th.coarse_metric);
+    th.fine_fraction = t.get_in_range_or("fine_fraction", 1e-3, 0.999, th.fine_fraction);
+    th.max_iterations = t.get_int_in_range_or("max_iterations", 1, 1000000, th.max_iterations);
+    th.r_fit = t.get_enum_or("r_fit", kRFitNames, th.r_fit);
+    th.downscale = t.get_int_in_range_or("downscale", 1, 16, th.downscale);
+    t.finish();
+  }
+  if (node.has("gauss_newton")) {
+    const io::ConfigNode g = node.child("gauss_newton");
+    GaussNewtonConfig& gn = c.gauss_newton;
+    if (g.has("levels")) {
+      const int levels = g.get_int_in_range("levels", 1, 5);
+      gn.downscales.clear();
+      for (int l = levels - 1; l >= 0; --l) gn.downscales.push_back(1 << l);
+      gn.max_iterations.assign(levels, 6);
+      gn.blur_sigma_px.assign(levels, 1.0);
+    }
+    if (g.has("blur_sigma_px")) {
+      const Eigen::VectorXd b =
+          g.get_vector("blur_sigma_px", static_cast<int>(gn.downscales.size()));
+      for (int l = 0; l < b.size(); ++l) {
+        if (!(b(l) >= 0.0)) g.fail("blur_sigma_px", "every blur must be >= 0");
+        gn.blur_sigma_px[l] = b(l);
+      }
+    }
+    gn.central_differences = g.get_bool_or("central_differences", gn.central_differences);
+    gn.start_basin_fd_steps = g.get_nonnegative_or("start_basin_fd_steps", gn.start_basin_fd_steps);
+    gn.tracking_reuse_jacobian =
+        g.get_bool_or("tracking_reuse_jacobian", gn.tracking_reuse_jacobian);
+    if (g.has("max_iterations")) {
+      const Eigen::VectorXd it =
+          g.get_vector("max_iterations", static_cast<int>(gn.downscales.size()));
+      for (int l = 0; l < it.size(); ++l) {
+        if (!(it(l) >= 1.0)) g.fail("max_iterations", "every level needs >= 1 iteration");
+        if (it(l) != std::floor(it(l)) || it(l) > 1e6) {
+          g.fail("max_iterations", "every level's count must be an integer <= 1000000");
+        }
+        gn.max_iterations[l] = static_cast<int>(it(l));
+      }
+    }
+    gn.fd_step = read_pose_vector(g, "fd_step_position_m", "fd_step_attitude_deg", gn.fd_step);
+    gn.lambda0 = g.get_positive_or("lambda0", gn.lambda0);
+    gn.step_tolerance = g.get_positive_or("step_tolerance", gn.step_tolerance);
+    gn.coarse_step_tolerance = g.get_positive_or("coarse_step_tolerance", gn.coarse_step_tolerance);
+    gn.max_step_sigma = g.get_positive_or("max_step_sigma", gn.max_step_sigma);
+    gn.min_residual_sigma = g.get_nonnegative_or("min_residual_sigma", gn.min_residual_sigma);
+    gn.prealign_iterations =
+        g.get_int_in_range_or("prealign_iterations", 0, 100, gn.prealign_iterations);
+    gn.prealign_retry_correlation =
+        g.get_in_range_or("prealign_retry_correlation", -1.0, 1.0, gn.prealign_retry_correlation);
+    gn.prealign_min_sigma_m = g.get_nonnegative_or("prealign_min_sigma_m", gn.prealign_min_sigma_m);
+    g.finish();
+  }
+  if (node.has("sigma_point")) {
+    const io::ConfigNode s = node.child("sigma_point");
+    SigmaPointConfig& sp = c.sigma_point;
+    sp.kappa = s.get_in_range_or("kappa", -5.9, 100.0, sp.kappa);
+    sp.max_iterations = s.get_int_in_range_or("max_iterations", 1, 1000000, sp.max_iterations);
+    sp.min_shrink = s.get_in_range_or("min_shrink", 0.01, 1.0, sp.min_shrink);
+    sp.step_tolerance = s.get_positive_or("step_tolerance", sp.step_tolerance);
+    sp.fd_step = read_pose_vector(s, "fd_step_position_m", "fd_step_attitude_deg", sp.fd_step);
+    sp.downscale = s.get_int_in_range_or("downscale", 1, 16, sp.downscale);
+    s.finish();
+  }
+  node.finish();
+  return c;
+}
+
+std::vector<int> UpdateConfig::required_downscales() const {
+  switch (search) {
+    case SearchKind::kThesis:
+      return {thesis.downscale};
+    case SearchKind::kGaussNewton:
+      return gauss_newton.downscales;
+    case SearchKind::kSigmaPoint:
+      return {sigma_point.downscale};
+  }
+  return {};
+}
+
+}  // namespace prenav::update
