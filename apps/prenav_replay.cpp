@@ -16,6 +16,7 @@
 #include <prenav/eval/summary.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/io/dataset.hpp>
+#include <prenav/io/tum.hpp>
 #include <prenav/replay/replay.hpp>
 #include <prenav/sim/scenario.hpp>
 

@@ -18,6 +18,7 @@
 #include <prenav/eval/summary.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/io/dataset.hpp>
+#include <prenav/io/dataset_writer.hpp>
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/progress.hpp>
 #include <prenav/sim/scenario.hpp>

@@ -1,11 +1,9 @@
 #include <prenav/eval/summary.hpp>
 #include <prenav/filter/consistency.hpp>
-#include <prenav/io/atomic_file.hpp>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <map>
 #include <stdexcept>
@@ -307,26 +305,6 @@ json summarize(const EnsembleInfo& info, std::vector<RunResult> runs, double wal
   j["integrity"] = integrity_block(info, runs);
   j["wall_s"] = wall_s;
   return j;
-}
-
-void write_json(const std::string& path, const json& j) {
-  std::string text;
-  try {
-    text = j.dump(2) + "\n";
-  } catch (const json::exception& e) {
-    throw std::runtime_error("cannot write " + path + ": " + e.what());
-  }
-  io::write_file_atomically(path, text);
-}
-
-json read_json(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw std::runtime_error("cannot read " + path);
-  try {
-    return json::parse(f);
-  } catch (const json::exception& e) {
-    throw std::runtime_error(path + ": " + e.what());
-  }
 }
 
 }  // namespace prenav::eval

@@ -4,6 +4,7 @@
 #include <prenav/geo/units.hpp>
 #include <prenav/ins/imu_simulator.hpp>
 #include <prenav/io/dataset.hpp>
+#include <prenav/io/dataset_writer.hpp>
 #include <prenav/nav/navigator.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/render/model.hpp>

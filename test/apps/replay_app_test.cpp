@@ -6,6 +6,7 @@
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/filter/state.hpp>
 #include <prenav/io/dataset.hpp>
+#include <prenav/io/dataset_writer.hpp>
 #include <prenav/sim/scenario.hpp>
 
 #include <gtest/gtest.h>

@@ -4,6 +4,8 @@
 // before the bad record; skip: it is dropped and counted).
 #include <prenav/geo/rotation.hpp>
 #include <prenav/io/dataset.hpp>
+#include <prenav/io/tum.hpp>
+#include <prenav/io/dataset_writer.hpp>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>

@@ -8,6 +8,7 @@
 #include <prenav/dynamics/formation.hpp>
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/io/dataset.hpp>
+#include <prenav/io/dataset_writer.hpp>
 #include <prenav/replay/replay.hpp>
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/scenario.hpp>
