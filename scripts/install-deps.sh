@@ -18,7 +18,7 @@ packages=(
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
   libcli11-dev
-  libspdlog-dev libfmt-dev
+  libfmt-dev
   nlohmann-json3-dev
   python3 python3-numpy python3-matplotlib
 )

@@ -14,7 +14,7 @@ target_include_directories(prenav PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(prenav
   PUBLIC Eigen3::Eigen yaml-cpp ${OpenCV_LIBS} Threads::Threads
-  PRIVATE $<BUILD_INTERFACE:prenav_warnings> fmt::fmt spdlog::spdlog assimp::assimp
+  PRIVATE $<BUILD_INTERFACE:prenav_warnings> fmt::fmt assimp::assimp
           nlohmann_json::nlohmann_json PkgConfig::EPOXY PkgConfig::EGL)
 target_compile_definitions(prenav PRIVATE
   PRENAV_SHADER_BUILD_DIR="${PRENAV_SHADER_BUILD_DIR}"

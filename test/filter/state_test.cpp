@@ -144,5 +144,26 @@ TEST(FilterState, RelativeSolutionJacobiansMatchNumericalDifferentiation) {
   expect_jacobians_match(relative_jacobian_n(x), num_n);
 }
 
+TEST(FilterState, RelativeVelocityJacobianMatchesNumericalDifferentiation) {
+  // v_LW_W = C_e_W (v_L_e - v_W_e), as a 6-vector with zeros below (the checks' shape).
+  const NominalState x = example_state();
+  const Vec3 v0 = relative_velocity_W(x);
+  EXPECT_LT((v0 - x.wing.C_b_e.transpose() * (x.lead.v_L_e() - x.wing.v_eb_e)).norm(), 1e-12);
+  const Mat6x24 num = numerical_jacobian([&](const Vec24& dx) {
+    Vec6 e = Vec6::Zero();
+    e.head<3>() = relative_velocity_W(boxplus(x, dx)) - v0;
+    return e;
+  });
+  const Eigen::Matrix<double, 3, kStateDim> J = relative_velocity_jacobian_W(x);
+  // Relative 1e-6 as the other Jacobians, plus the rounding of the differences of a 200 m/s
+  // velocity over the steps: |v| eps / h = 200 x 2.2e-16 / 1 m ~ 4e-14 (the lead-position
+  // columns are 3e-10: the NED frame turning with the lead's position).
+  for (int j = 0; j < kStateDim; ++j) {
+    const double err = (num.col(j).head<3>() - J.col(j)).norm();
+    EXPECT_LE(err, 1e-6 * J.col(j).norm() + 200.0 * 2.2e-16 / fd_steps()[j] * 4.0)
+        << "column " << j;
+  }
+}
+
 }  // namespace
 }  // namespace prenav::filter
