@@ -18,7 +18,8 @@ target_link_libraries(prenav
           nlohmann_json::nlohmann_json PkgConfig::EPOXY PkgConfig::EGL)
 target_compile_definitions(prenav PRIVATE
   PRENAV_SHADER_BUILD_DIR="${PRENAV_SHADER_BUILD_DIR}"
-  PRENAV_SHADER_INSTALL_DIR="${PRENAV_SHADER_INSTALL_DIR}")
+  PRENAV_SHADER_INSTALL_DIR="${PRENAV_SHADER_INSTALL_DIR}"
+  PRENAV_CONFIG_INSTALL_DIR="${CMAKE_INSTALL_FULL_DATADIR}/prenav/config")
 set_target_properties(prenav PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
 # Build-tree copy of the shaders, refreshed whenever one changes.

@@ -24,12 +24,14 @@ foreach(stage IN LISTS PRENAV_TEST_STAGES)
   endforeach()
 endforeach()
 
-# An outside project configures and builds against the installed package.
+# Outside projects, in C and in C++, build against the installed package and replay a
+# recorded run through it: their solutions must agree (test/consumer/run_consumer.cmake).
 add_test(NAME consumer_find_package
   COMMAND ${CMAKE_COMMAND}
     -DPRENAV_BINARY_DIR=${PROJECT_BINARY_DIR}
     -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
     -DWORK_DIR=${PROJECT_BINARY_DIR}/consumer_test
+    -DPRENAV_SIM=$<TARGET_FILE:prenav_sim>
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
 set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 900)
 

@@ -234,7 +234,7 @@ Eigen::Matrix3d mat3_of(const Eigen::VectorXd& v) {
   return M;
 }
 
-InitialState read_initial(const std::string& path) {
+InitialState read_initial_file(const std::string& path) {
   const ConfigNode n = ConfigNode::load_file(path);
   InitialState s;
   s.t_ns = read_ns(n, "t_ns");
@@ -315,6 +315,8 @@ ins::ImuSample imu_sample_of(const ImuRecord& r, std::int64_t previous_t_ns) {
 
 // ---- reading --------------------------------------------------------------------------------
 
+InitialState read_initial_state(const std::string& path) { return read_initial_file(path); }
+
 Dataset load_dataset(const std::string& dir, const DatasetOptions& options) {
   Dataset d;
   d.root = dir;
@@ -339,7 +341,7 @@ Dataset load_dataset(const std::string& dir, const DatasetOptions& options) {
       }
       d.camera = read_camera_sensor(file("cam0/sensor.yaml"));
     }
-    if (fs::exists(root / kInitialYaml)) d.initial = read_initial(file(kInitialYaml));
+    if (fs::exists(root / kInitialYaml)) d.initial = read_initial_state(file(kInitialYaml));
   } catch (const ConfigError& e) {
     // Its text already starts "file:line: "; keep the rest as the message.
     std::string m = e.what();

@@ -150,6 +150,9 @@ struct Dataset {
   bool has_truth() const { return !truth.empty(); }
 };
 
+/// Read an initial_state.yaml (the layout above); io::ConfigError (file:line:key) when bad.
+InitialState read_initial_state(const std::string& path);
+
 /// Read and validate a dataset folder (images are checked when read_image() opens them).
 Dataset load_dataset(const std::string& dir, const DatasetOptions& options = {});
 
