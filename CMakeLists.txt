@@ -22,6 +22,7 @@ option(PRENAV_WERROR "Treat compiler warnings as errors" ${prenav_werror_default
 option(PRENAV_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PRENAV_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
 option(PRENAV_BUILD_APPS "Build the applications" ON)
+option(PRENAV_BUILD_PYTHON "Build the Python bindings (pybind11)" ON)
 option(PRENAV_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(PRENAV_FUZZ "Build the libFuzzer targets of test/fuzz (clang; implies PRENAV_SANITIZE)" OFF)
 if(PRENAV_SANITIZE OR PRENAV_FUZZ)
@@ -59,6 +60,10 @@ set(PRENAV_CONFIG_SOURCE_DIR ${PROJECT_SOURCE_DIR}/config)
 set(PRENAV_ASSET_SOURCE_DIR ${PROJECT_SOURCE_DIR}/assets)
 
 add_subdirectory(src)
+# The bindings load into an uninstrumented interpreter: not in sanitizer and fuzzer builds.
+if(PRENAV_BUILD_PYTHON AND NOT PRENAV_SANITIZE AND NOT PRENAV_FUZZ)
+  add_subdirectory(src/python)
+endif()
 if(PRENAV_BUILD_APPS)
   add_subdirectory(apps)
 endif()

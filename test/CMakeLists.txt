@@ -35,6 +35,15 @@ add_test(NAME consumer_find_package
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
 set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 900)
 
+# The Python bindings, driven from Python (test/python/test_prenav.py, unittest).
+if(TARGET prenav_python)
+  add_test(NAME python_bindings
+    COMMAND ${PRENAV_PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_prenav.py -v
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(python_bindings PROPERTIES TIMEOUT 900
+    ENVIRONMENT "PYTHONPATH=${PRENAV_PYTHON_DIR};PRENAV_TEST_OUTPUT=${PROJECT_BINARY_DIR}/test_output/python")
+endif()
+
 if(PRENAV_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   file(GLOB benches CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
