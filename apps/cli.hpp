@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <exception>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -16,6 +17,13 @@
 namespace prenav::apps {
 
 inline constexpr int kBadInput = 2;
+
+/// A command-line argument that cannot be used (an output path that cannot be created): the
+/// message names the argument; the app exits kBadInput.
+class BadArgument : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 /// Where the apps look for presets and referenced configs, in order: $PRENAV_CONFIG_DIR, the
 /// source tree's config/, the installed one.

@@ -17,6 +17,7 @@
 #include <prenav/io/config.hpp>
 #include <prenav/io/dataset.hpp>
 #include <prenav/io/tum.hpp>
+#include <prenav/nav/outputs.hpp>
 #include <prenav/replay/replay.hpp>
 #include <prenav/sim/scenario.hpp>
 
@@ -41,6 +42,7 @@ using nlohmann::json;
 
 namespace {
 
+using prenav::apps::BadArgument;
 using prenav::apps::kBadInput;
 
 std::string shell_quote(const std::string& s) {
@@ -59,6 +61,30 @@ double quantile(std::vector<double> v, double q) {
 }
 
 json number_or_null(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
+
+// A stream file written line by line and flushed (a replay that stops keeps what it wrote).
+class LineFile {
+ public:
+  LineFile(const std::string& path, const char* option, const std::string& header)
+      : path_(path), f_(std::fopen(path.c_str(), "w")) {
+    if (f_ == nullptr) throw BadArgument(std::string(option) + ": cannot write " + path);
+    line(header);
+  }
+  ~LineFile() {
+    if (f_ != nullptr) std::fclose(f_);
+  }
+  LineFile(const LineFile&) = delete;
+  LineFile& operator=(const LineFile&) = delete;
+  void line(const std::string& s) {
+    if (std::fputs(s.c_str(), f_) < 0 || std::fputc('\n', f_) < 0 || std::fflush(f_) != 0) {
+      throw std::runtime_error("error writing " + path_);
+    }
+  }
+
+ private:
+  std::string path_;
+  std::FILE* f_;
+};
 
 // Everything the replay knows, written whether it finished or stopped at bad data.
 // How many images ended in each status (rows without an image, "none", are left out).
@@ -151,6 +177,17 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--bad-input", policy, "fail (default: the config's) or skip")
       ->check(CLI::IsMember({"fail", "skip"}));
+  std::string mavlink_path, ros_path, subject_name = "tanker";
+  app.add_option("--mavlink-odometry", mavlink_path,
+                 "also write the live solution as MAVLink ODOMETRY (#331) fields, one CSV line "
+                 "per logged epoch");
+  app.add_option("--ros-pose", ros_path,
+                 "also write it as ROS geometry_msgs/PoseWithCovariance fields (REP 103 FLU "
+                 "axes), one CSV line per logged epoch");
+  app.add_option("--odometry-subject", subject_name,
+                 "tanker: the tanker's pose relative to the receiver (default); receiver: the "
+                 "receiver's pose in the tanker's body frame")
+      ->check(CLI::IsMember({"tanker", "receiver"}));
   app.add_flag("--no-plots", no_plots, "skip the PNG plots");
   app.add_option("--plot-script", plot_script, "the matplotlib script that draws the plots");
   if (const auto status = prenav::apps::parse_arguments(app, argc, argv)) {
@@ -208,10 +245,27 @@ int main(int argc, char** argv) {
                data.imu_records.size(), data.images.size(),
                data.has_truth() ? ", ground truth" : "", realtime ? " in real time" : "", out);
     engine = std::make_unique<prenav::replay::ReplayEngine>(config, data);
-    const prenav::replay::ReplayResult r =
-        engine->run([&](const prenav::eval::RunSample&, std::int64_t t_ns,
-                        const prenav::filter::RelativeNavSolution& est) {
-          tum.write(t_ns, est.p_LW_W_m, est.C_L_W);
+    const prenav::nav::OdometrySubject subject =
+        subject_name == "receiver" ? prenav::nav::OdometrySubject::kReceiverFromTanker
+                                   : prenav::nav::OdometrySubject::kTankerFromReceiver;
+    std::unique_ptr<LineFile> mavlink, ros;
+    if (!mavlink_path.empty()) {
+      mavlink = std::make_unique<LineFile>(mavlink_path, "--mavlink-odometry",
+                                           prenav::nav::csv_header(prenav::nav::MavlinkOdometry{}));
+    }
+    if (!ros_path.empty()) {
+      ros = std::make_unique<LineFile>(
+          ros_path, "--ros-pose", prenav::nav::csv_header(prenav::nav::RosPoseWithCovariance{}));
+    }
+    const prenav::replay::ReplayResult r = engine->run(
+        [&](const prenav::eval::RunSample&, std::int64_t t_ns, const prenav::nav::Solution& est) {
+          tum.write(t_ns, est.relative.p_LW_W_m, est.relative.C_L_W);
+          if (mavlink) {
+            mavlink->line(prenav::nav::csv_line(
+                prenav::nav::to_mavlink_odometry(est, subject, prenav::nav::ParentAxes::kBodyFrd,
+                                                 engine->config().navigator.vision_timeout_s)));
+          }
+          if (ros) ros->line(prenav::nav::csv_line(prenav::nav::to_ros_pose(est, subject)));
         });
     for (std::size_t k = data.skipped.size(); k < r.skipped.size(); ++k) {
       fmt::print(stderr, "prenav_replay: skipped: {}\n", r.skipped[k].text());
@@ -234,6 +288,9 @@ int main(int argc, char** argv) {
         fmt::print(stderr, "prenav_replay: {}\n", w.what());
       }
     }
+    return kBadInput;
+  } catch (const prenav::apps::BadArgument& e) {
+    fmt::print(stderr, "prenav_replay: {}\n", e.what());
     return kBadInput;
   } catch (const prenav::io::ConfigError& e) {
     fmt::print(stderr, "prenav_replay: {}\n", e.what());  // a model sidecar

@@ -35,14 +35,14 @@ typedef struct prenav_navigator prenav_navigator;
 
 typedef enum prenav_status {
   PRENAV_OK = 0,
-  PRENAV_ERROR_ARGUMENT = 1,     /* a null pointer or a value out of range */
-  PRENAV_ERROR_CONFIG = 2,       /* the configuration file: missing, invalid (file:line: key) */
-  PRENAV_ERROR_MODEL = 3,        /* the tanker model or its sidecar cannot be loaded */
-  PRENAV_ERROR_RENDERER = 4,     /* no OpenGL context through EGL */
-  PRENAV_ERROR_IO = 5,           /* a file to read cannot be read or decoded */
-  PRENAV_IMU_GAP = 6,            /* the IMU sample was accepted; a gap before it was bridged */
-  PRENAV_IMU_REFUSED = 7,        /* the IMU sample was refused: out of order or not finite */
-  PRENAV_ERROR_INTERNAL = 99     /* an unexpected failure (the message says what) */
+  PRENAV_ERROR_ARGUMENT = 1, /* a null pointer or a value out of range */
+  PRENAV_ERROR_CONFIG = 2,   /* the configuration file: missing, invalid (file:line: key) */
+  PRENAV_ERROR_MODEL = 3,    /* the tanker model or its sidecar cannot be loaded */
+  PRENAV_ERROR_RENDERER = 4, /* no OpenGL context through EGL */
+  PRENAV_ERROR_IO = 5,       /* a file to read cannot be read or decoded */
+  PRENAV_IMU_GAP = 6,        /* the IMU sample was accepted; a gap before it was bridged */
+  PRENAV_IMU_REFUSED = 7,    /* the IMU sample was refused: out of order or not finite */
+  PRENAV_ERROR_INTERNAL = 99 /* an unexpected failure (the message says what) */
 } prenav_status;
 
 /* What became of a frame (the names of summary.json: prenav_outcome_name). */
@@ -72,14 +72,14 @@ typedef enum prenav_outcome {
  * state (3.18), row-major; without it Table 4.2 and the IMU bias sigmas. */
 typedef struct prenav_initial_state {
   double t_s;
-  double wing_C_b_e[9];           /* body -> ECEF, row-major */
-  double wing_v_eb_e_m_per_s[3];  /* velocity over the Earth, ECEF */
-  double wing_p_eb_e_m[3];        /* position, ECEF */
+  double wing_C_b_e[9];          /* body -> ECEF, row-major */
+  double wing_v_eb_e_m_per_s[3]; /* velocity over the Earth, ECEF */
+  double wing_p_eb_e_m[3];       /* position, ECEF */
   double wing_accel_bias_m_per_s2[3];
   double wing_gyro_bias_rad_per_s[3];
-  double lead_p_L_e_m[3];         /* the tanker's reference point, ECEF */
-  double lead_v_L_L_m_per_s[3];   /* its velocity over the Earth in its body frame */
-  double lead_rpy_rad[3];         /* roll, pitch, yaw of its body w.r.t. its local NED */
+  double lead_p_L_e_m[3];       /* the tanker's reference point, ECEF */
+  double lead_v_L_L_m_per_s[3]; /* its velocity over the Earth in its body frame */
+  double lead_rpy_rad[3];       /* roll, pitch, yaw of its body w.r.t. its local NED */
   int has_covariance;
   double covariance[576];
 } prenav_initial_state;
@@ -98,22 +98,22 @@ typedef struct prenav_solution {
   double p_LW_W_m[3];    /* the tanker relative to the receiver, receiver body axes */
   double C_L_W[9];
   double cov_W[36];
-  double p_LW_n_m[3];    /* ... resolved in the NED frame at the receiver */
+  double p_LW_n_m[3]; /* ... resolved in the NED frame at the receiver */
   double C_L_n[9];
   double cov_n[36];
-  double s_c_m[3];       /* the tanker in the camera frame (2.42)-(2.43) */
+  double s_c_m[3]; /* the tanker in the camera frame (2.42)-(2.43) */
   double C_L_c[9];
   double cov_c[36];
   double v_L_L_m_per_s[3];  /* the tanker's velocity over the Earth, its body axes */
   double v_LW_W_m_per_s[3]; /* its velocity relative to the receiver, receiver body axes */
   /* Health. */
-  int last_outcome;          /* prenav_outcome of the last frame judged */
-  double last_frame_t_s;     /* its capture time (-1: none yet) */
+  int last_outcome;      /* prenav_outcome of the last frame judged */
+  double last_frame_t_s; /* its capture time (-1: none yet) */
   int consecutive_rejections;
-  int reacquiring;           /* 1: the search prior is widened after K rejections */
+  int reacquiring; /* 1: the search prior is widened after K rejections */
   int reacquisitions;
-  int vision_ok;             /* 1: a frame was accepted within the vision timeout */
-  double vision_degraded_s;  /* how long vision has been degraded (0 while ok) */
+  int vision_ok;            /* 1: a frame was accepted within the vision timeout */
+  double vision_degraded_s; /* how long vision has been degraded (0 while ok) */
   int covariance_repairs;
   int covariance_finite;
   int frames_received;

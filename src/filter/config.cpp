@@ -52,9 +52,8 @@ IntegrityConfig load_integrity_config(const io::ConfigNode& node) {
     node.fail("max_inflation", fmt::format("must be >= reacquire_inflation ({}), got {}",
                                            c.reacquire_inflation, c.max_inflation));
   }
-  if (node.has("repeated_frame_window_s")) {
-    c.repeated_frame_window_s = node.get_in_range("repeated_frame_window_s", 0.0, 3600.0);
-  }
+  c.repeated_frame_window_s =
+      node.get_in_range_or("repeated_frame_window_s", 0.0, 3600.0, c.repeated_frame_window_s);
   node.finish();
   return c;
 }
@@ -63,9 +62,7 @@ FilterConfig load_filter_config(const io::ConfigNode& node,
                                 const std::vector<std::string>& config_dirs) {
   FilterConfig c;
   c.filter_rate_hz = node.get_in_range("filter_rate_hz", 1e-3, 1000.0);
-  if (node.has("update_iterations")) {
-    c.update_iterations = node.get_int_in_range("update_iterations", 1, 50);
-  }
+  c.update_iterations = node.get_int_in_range_or("update_iterations", 1, 50, c.update_iterations);
   std::string preset;
   try {
     preset = ins::find_imu_preset(node.get_string("imu_preset"), config_dirs);

@@ -6,7 +6,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <type_traits>
 
 namespace prenav::nav {
 
@@ -147,6 +149,77 @@ RosPoseWithCovariance to_ros_pose(const Solution& s, OdometrySubject subject, Ro
     for (int j = 0; j < 6; ++j) r.covariance[6 * i + j] = p.cov(i, j);
   }
   return r;
+}
+
+namespace {
+
+void add(std::string& s, const char* name) {
+  if (!s.empty()) s += ',';
+  s += name;
+}
+void add_indexed(std::string& s, const char* name, int n) {
+  for (int k = 0; k < n; ++k) add(s, (std::string(name) + "_" + std::to_string(k)).c_str());
+}
+template <typename T>
+void num(std::string& s, T x) {
+  char buf[40];
+  if constexpr (std::is_floating_point_v<T>) {
+    std::snprintf(buf, sizeof buf, sizeof(T) == sizeof(float) ? "%.9g" : "%.17g",
+                  static_cast<double>(x));
+  } else {
+    std::snprintf(buf, sizeof buf, "%lld", static_cast<long long>(x));
+  }
+  if (!s.empty()) s += ',';
+  s += buf;
+}
+
+}  // namespace
+
+std::string csv_header(const MavlinkOdometry&) {
+  std::string s;
+  for (const char* n : {"time_usec", "frame_id", "child_frame_id", "x", "y", "z", "q_w", "q_x",
+                        "q_y", "q_z", "vx", "vy", "vz", "rollspeed", "pitchspeed", "yawspeed"}) {
+    add(s, n);
+  }
+  add_indexed(s, "pose_covariance", 21);
+  add_indexed(s, "velocity_covariance", 21);
+  for (const char* n : {"reset_counter", "estimator_type", "quality"}) add(s, n);
+  return s;
+}
+
+std::string csv_line(const MavlinkOdometry& m) {
+  std::string s;
+  num(s, m.time_usec);
+  num(s, m.frame_id);
+  num(s, m.child_frame_id);
+  for (float x : {m.x, m.y, m.z, m.q[0], m.q[1], m.q[2], m.q[3], m.vx, m.vy, m.vz, m.rollspeed,
+                  m.pitchspeed, m.yawspeed}) {
+    num(s, x);
+  }
+  for (float x : m.pose_covariance) num(s, x);
+  for (float x : m.velocity_covariance) num(s, x);
+  num(s, m.reset_counter);
+  num(s, m.estimator_type);
+  num(s, m.quality);
+  return s;
+}
+
+std::string csv_header(const RosPoseWithCovariance&) {
+  std::string s;
+  for (const char* n : {"frame_id", "child_frame_id", "position_x", "position_y", "position_z",
+                        "orientation_x", "orientation_y", "orientation_z", "orientation_w"}) {
+    add(s, n);
+  }
+  add_indexed(s, "covariance", 36);
+  return s;
+}
+
+std::string csv_line(const RosPoseWithCovariance& r) {
+  std::string s = r.frame_id + "," + r.child_frame_id;
+  for (double x : r.position) num(s, x);
+  for (double x : r.orientation) num(s, x);
+  for (double x : r.covariance) num(s, x);
+  return s;
 }
 
 }  // namespace prenav::nav

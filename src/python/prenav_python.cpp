@@ -11,14 +11,13 @@
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/scenario.hpp>
 
+#include <cstdlib>
+#include <memory>
+#include <optional>
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
-
-#include <cstdlib>
-#include <memory>
-#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -129,22 +128,21 @@ cv::Mat frame_view(const py::array_t<std::uint8_t, py::array::c_style | py::arra
 
 py::dict solution_dict(const prenav::nav::Solution& s) {
   const prenav::nav::Health& h = s.health;
-  py::dict health("last_outcome"_a = prenav::nav::outcome_name(h.last_outcome),
-                  "last_frame_t_s"_a = h.last_frame_t_s,
-                  "consecutive_rejections"_a = h.consecutive_rejections,
-                  "reacquiring"_a = h.reacquiring, "reacquisitions"_a = h.reacquisitions,
-                  "vision_ok"_a = h.vision_ok, "vision_degraded_s"_a = h.vision_degraded_s,
-                  "covariance_repairs"_a = h.covariance_repairs,
-                  "covariance_finite"_a = h.covariance_finite, "accepted"_a = h.counts.accepted,
-                  "frames_received"_a = h.frames_received,
-                  "frames_dropped_busy"_a = h.frames_dropped_busy);
+  py::dict health(
+      "last_outcome"_a = prenav::nav::outcome_name(h.last_outcome),
+      "last_frame_t_s"_a = h.last_frame_t_s, "consecutive_rejections"_a = h.consecutive_rejections,
+      "reacquiring"_a = h.reacquiring, "reacquisitions"_a = h.reacquisitions,
+      "vision_ok"_a = h.vision_ok, "vision_degraded_s"_a = h.vision_degraded_s,
+      "covariance_repairs"_a = h.covariance_repairs, "covariance_finite"_a = h.covariance_finite,
+      "accepted"_a = h.counts.accepted, "frames_received"_a = h.frames_received,
+      "frames_dropped_busy"_a = h.frames_dropped_busy);
   return py::dict("t_s"_a = s.t_s, "covariance_t_s"_a = s.covariance_t_s,
                   "p_LW_W_m"_a = s.relative.p_LW_W_m, "C_L_W"_a = s.relative.C_L_W,
                   "cov_W"_a = s.relative.cov_W, "p_LW_n_m"_a = s.relative.p_LW_n_m,
                   "C_L_n"_a = s.relative.C_L_n, "cov_n"_a = s.relative.cov_n,
-                  "s_c_m"_a = s.camera.s_c, "C_L_c"_a = s.camera.C_L_c,
-                  "cov_c"_a = s.cov_camera, "v_L_L_m_per_s"_a = s.v_L_L_m_per_s,
-                  "v_LW_W_m_per_s"_a = s.v_LW_W_m_per_s, "health"_a = health);
+                  "s_c_m"_a = s.camera.s_c, "C_L_c"_a = s.camera.C_L_c, "cov_c"_a = s.cov_camera,
+                  "v_L_L_m_per_s"_a = s.v_L_L_m_per_s, "v_LW_W_m_per_s"_a = s.v_LW_W_m_per_s,
+                  "health"_a = health);
 }
 
 class Navigator {
@@ -163,8 +161,8 @@ class Navigator {
     return prenav::io::name_of(prenav::nav::kImuStatusNames,
                                nav_->feed_imu(prenav::ins::ImuSample{t_s, dt_s, dtheta, dv}));
   }
-  std::string feed_frame(double t_s, const py::array_t<std::uint8_t, py::array::c_style |
-                                                                        py::array::forcecast>& f) {
+  std::string feed_frame(
+      double t_s, const py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>& f) {
     const cv::Mat view = frame_view(f);
     const py::gil_scoped_release unlocked;
     return prenav::nav::outcome_name(nav_->feed_frame(t_s, view).outcome);
@@ -203,11 +201,12 @@ class Renderer {
         camera["width_px"].cast<int>(), camera["height_px"].cast<int>()};
     c.downscale = downscale;
     c.max_tiles = max_tiles;
-    renderer_ = std::make_unique<prenav::render::BatchRenderer>(
-        c, prenav::render::load_model(model_path));
+    renderer_ =
+        std::make_unique<prenav::render::BatchRenderer>(c, prenav::render::load_model(model_path));
   }
   // poses: (s_c [3], C_L_c [3x3]) pairs; the atlas, tile k in rows [k h, (k + 1) h).
-  py::array_t<std::uint8_t> render(const std::vector<std::pair<Eigen::Vector3d, Eigen::Matrix3d>>& poses) {
+  py::array_t<std::uint8_t> render(
+      const std::vector<std::pair<Eigen::Vector3d, Eigen::Matrix3d>>& poses) {
     std::vector<prenav::geo::RelativePose> p;
     p.reserve(poses.size());
     for (const auto& [s, C] : poses) p.push_back(prenav::geo::RelativePose{s, C});

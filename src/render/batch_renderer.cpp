@@ -32,9 +32,7 @@ RendererConfig RendererConfig::from_config(const io::ConfigNode& node) {
   c.tiles_per_draw = node.get_int_or("tiles_per_draw", c.tiles_per_draw);
   if (c.tiles_per_draw < 0) node.fail("tiles_per_draw", "must be >= 0 (0: one draw)");
   if (c.max_tiles < 1) node.fail("max_tiles", "must be >= 1");
-  if (node.has("grazing_darkening")) {
-    c.grazing_darkening = node.get_in_range("grazing_darkening", 0.0, 1.0);
-  }
+  c.grazing_darkening = node.get_in_range_or("grazing_darkening", 0.0, 1.0, c.grazing_darkening);
   node.finish();
   return c;
 }

@@ -172,7 +172,8 @@ Mesh load_model(const std::string& sidecar_yaml_or_model_path) {
   std::vector<Box> boxes;
   if (node.has("temperature")) {
     const io::ConfigNode t = node.child("temperature");
-    if (t.has("default")) default_temperature = static_cast<float>(t.get_in_range("default", 0, 1));
+    default_temperature =
+        static_cast<float>(t.get_in_range_or("default", 0.0, 1.0, default_temperature));
     if (t.has("materials")) {
       const io::ConfigNode m = t.child("materials");
       for (const std::string& key : m.keys()) {

@@ -219,7 +219,7 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
     out.row_t_ns.push_back(t_ns);
     out.row_has_truth.push_back(truth != nullptr);
     if (c.realtime) out.available.push_back(row);
-    if (on_row) on_row(row, t_ns, est.relative);
+    if (on_row) on_row(row, t_ns, est);
   };
   const auto epochs_until = [&](std::int64_t now_ns) {
     for (;;) {

@@ -43,9 +43,9 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
   c.min_frame_stddev = node.get_nonnegative_or("min_frame_stddev", c.min_frame_stddev);
   c.min_correlation = node.get_in_range_or("min_correlation", -1.0, 1.0, c.min_correlation);
   c.model_scale_sigma = node.get_in_range_or("model_scale_sigma", 0.0, 1.0, c.model_scale_sigma);
-  if (node.has("model_attitude_sigma_deg"))
-    c.model_attitude_sigma =
-        node.get_in_range("model_attitude_sigma_deg", 0.0, 90.0) * geo::kDegToRad;
+  c.model_attitude_sigma = node.get_in_range_or("model_attitude_sigma_deg", 0.0, 90.0,
+                                                c.model_attitude_sigma * geo::kRadToDeg) *
+                           geo::kDegToRad;
   if (node.has("occlusion")) {
     c.occlusion = vision::OcclusionConfig::from_config(node.child("occlusion"));
   }

@@ -62,8 +62,7 @@ fs::path dataset(const std::string& name) {
   imu.rate_hz = 100.0;
   io::DatasetWriter w(dir.string(), imu, std::nullopt);
   const double t0 = s.trajectory.t0_s;
-  filter::NominalState x0 =
-      filter::nominal_from(wing.at(t0).nav_state(), lead->at(t0).nav_state());
+  filter::NominalState x0 = filter::nominal_from(wing.at(t0).nav_state(), lead->at(t0).nav_state());
   x0.lead.t_s = t0;
   w.write_initial_state(x0);
   w.write_truth(t0, body(wing.at(t0)), body(lead->at(t0)));
@@ -105,6 +104,37 @@ TEST(PrenavReplayApp, ReplaysADatasetWithTruthIntoTumCsvAndSummary) {
   EXPECT_EQ(j["replay"]["skipped"].get<int>(), 0);
   EXPECT_TRUE(j["replay"]["stopped_at"].is_null());
   EXPECT_TRUE(j.contains("position_error_m")) << j.dump(1);  // the sim's error summary
+}
+
+TEST(PrenavReplayApp, WritesTheMavlinkAndRosStreamsOneLinePerEpoch) {
+  const fs::path d = dataset("streams");
+  const fs::path out = kWork / "streams_out";
+  fs::remove_all(out);
+  fs::create_directories(out);
+  const Result r = run(d.string() + " --config " + kScenario + " --out " + out.string() +
+                       " --no-plots --mavlink-odometry " + (out / "odometry.csv").string() +
+                       " --ros-pose " + (out / "pose.csv").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::vector<std::string> mav = lines_of(out / "odometry.csv");
+  const std::vector<std::string> ros = lines_of(out / "pose.csv");
+  ASSERT_EQ(mav.size(), 6u);  // a header and the 5 logged epochs, as estimate_tum.txt
+  ASSERT_EQ(ros.size(), 6u);
+  EXPECT_EQ(mav[0].substr(0, 29), "time_usec,frame_id,child_fram");
+  // frame_id MAV_FRAME_BODY_FRD (12); the tanker ahead: x > 0; q_w of a near-identity
+  // relative attitude near 1; the ROS frames and the tanker above in FLU: z > 0.
+  std::vector<double> f;
+  std::istringstream in(mav[1]);
+  for (std::string c; std::getline(in, c, ',');) f.push_back(std::stod(c));
+  ASSERT_EQ(f.size(), 16u + 42u + 3u);
+  EXPECT_EQ(f[1], 12.0);
+  EXPECT_GT(f[3], 0.0);
+  EXPECT_NEAR(f[6], 1.0, 1e-3);
+  EXPECT_EQ(ros[1].substr(0, 24), "receiver_flu,tanker_flu,");
+  // A stream path that cannot be written is a bad argument, named.
+  const Result bad = run(d.string() + " --config " + kScenario + " --out " + out.string() +
+                         " --no-plots --ros-pose /sys/nope/pose.csv");
+  EXPECT_EQ(bad.status, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--ros-pose"), std::string::npos) << bad.output;
 }
 
 TEST(PrenavReplayApp, BadArgumentsAndBadConfigExitTwoWithOneMessage) {

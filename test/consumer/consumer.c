@@ -42,7 +42,8 @@ int main(int argc, char** argv) {
   long long t_image = -1, t_prev = (long long)(x0.t_s * 1e9 + 0.5);
   int accepted = 0;
   /* The first image record (header lines start with '#'). */
-  while (fgets(line, sizeof line, cam) && (line[0] == '#' || sscanf(line, "%lld,%511s", &t_image, name) != 2)) {
+  while (fgets(line, sizeof line, cam) &&
+         (line[0] == '#' || sscanf(line, "%lld,%511s", &t_image, name) != 2)) {
   }
   /* ---- the flight-software loop: IMU samples in order, a frame when its time comes ---- */
   while (fgets(line, sizeof line, imu)) {

@@ -20,9 +20,8 @@ int main(int argc, char** argv) {
     if (const char* dir = std::getenv("PRENAV_CONFIG_DIR")) config_dirs.emplace_back(dir);
     const prenav::nav::NavigatorConfig config =
         prenav::nav::read_navigator_config(argv[2], config_dirs);
-    prenav::nav::RelativeNavigator nav(config, d.initial->x,
-                                       d.initial->P0 ? *d.initial->P0
-                                                     : config.filter.initial_covariance());
+    prenav::nav::RelativeNavigator nav(
+        config, d.initial->x, d.initial->P0 ? *d.initial->P0 : config.filter.initial_covariance());
     std::FILE* out = std::fopen(argv[3], "w");
     if (out == nullptr) return 1;
     std::int64_t previous = d.initial->t_ns;

@@ -148,7 +148,7 @@ ReplayResult realtime(const io::Dataset& d, nav::FramePolicy policy,
   c.image_delay_s = 0.7;
   c.navigator.frame_policy = policy;
   return ReplayEngine(c, d).run(
-      [&](const RunSample& s, std::int64_t, const filter::RelativeNavSolution&) {
+      [&](const RunSample& s, std::int64_t, const nav::Solution&) {
         if (live != nullptr) live->push_back(s);
       });
 }

@@ -87,4 +87,11 @@ enum class RosAxes : std::uint8_t { kFlu, kFrd };
 RosPoseWithCovariance to_ros_pose(const Solution& s, OdometrySubject subject,
                                   RosAxes axes = RosAxes::kFlu);
 
+/// One CSV line per message (fields in the messages' order, arrays expanded: q_w..q_z,
+/// pose_covariance_0..20, ...; numbers "%.9g" for floats, "%.17g" for doubles), and the header.
+std::string csv_header(const MavlinkOdometry&);
+std::string csv_line(const MavlinkOdometry& m);
+std::string csv_header(const RosPoseWithCovariance&);
+std::string csv_line(const RosPoseWithCovariance& r);
+
 }  // namespace prenav::nav

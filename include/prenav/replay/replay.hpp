@@ -74,8 +74,8 @@ struct ReplayResult {
   int updates_applied = 0;
 };
 
-using RowCallback =
-    std::function<void(const eval::RunSample&, std::int64_t, const filter::RelativeNavSolution&)>;
+/// A logged row, its timestamp and the navigator's solution it came from.
+using RowCallback = std::function<void(const eval::RunSample&, std::int64_t, const nav::Solution&)>;
 
 class ReplayEngine {
  public:
