@@ -1,4 +1,5 @@
 #include <prenav/dynamics/formation.hpp>
+#include <prenav/dynamics/perturbed_flight.hpp>
 
 #include <fmt/format.h>
 
@@ -73,8 +74,11 @@ FormationOffset formation_offset(const FormationGeometry& geometry,
 }
 
 Formation::Formation(std::shared_ptr<const RigidTrajectory> lead, FormationGeometry geometry,
-                     FormationSchedule schedule)
-    : lead_(std::move(lead)), geometry_(std::move(geometry)), schedule_(schedule) {
+                     FormationSchedule schedule, std::shared_ptr<const Wander> wander)
+    : lead_(std::move(lead)),
+      geometry_(std::move(geometry)),
+      schedule_(schedule),
+      wander_(std::move(wander)) {
   if (!lead_) throw std::invalid_argument("Formation: null lead trajectory");
   if (schedule_.mode == FormationSchedule::Mode::kTransition &&
       !(schedule_.duration_s > 0.0 && std::isfinite(schedule_.duration_s))) {
@@ -85,7 +89,13 @@ Formation::Formation(std::shared_ptr<const RigidTrajectory> lead, FormationGeome
 
 RigidMotion Formation::motion(double t_s) const {
   const RigidMotion L = lead_->motion(t_s);
-  const FormationOffset o = offset(t_s);
+  FormationOffset o = offset(t_s);
+  if (wander_) {
+    const FormationOffset d = wander_->offset(t_s);
+    o.r_L_m += d.r_L_m;
+    o.r_dot_L_m_per_s += d.r_dot_L_m_per_s;
+    o.r_ddot_L_m_per_s2 += d.r_ddot_L_m_per_s2;
+  }
   const Eigen::Matrix3d& C_L_e = L.truth.C_b_e;
   const Eigen::Vector3d& w = L.omega_eb_b;
   const Eigen::Vector3d& w_dot = L.omega_dot_eb_b;
@@ -102,6 +112,14 @@ RigidMotion Formation::motion(double t_s) const {
       L.truth.a_eb_e + C_L_e * (w.cross(w.cross(r)) + 2.0 * w.cross(r1) + w_dot.cross(r) + r2);
   W.omega_eb_b = w;
   W.omega_dot_eb_b = w_dot;
+  if (wander_) {
+    // C_W_e = C_L_e R: omega_W = R^T omega_L + omega_R, and its derivative.
+    const EulerMotion e = wander_->attitude(t_s);
+    const Eigen::Vector3d w_in_W = e.R.transpose() * w;
+    W.truth.C_b_e = C_L_e * e.R;
+    W.omega_eb_b = w_in_W + e.omega;
+    W.omega_dot_eb_b = -e.omega.cross(w_in_W) + e.R.transpose() * w_dot + e.omega_dot;
+  }
   complete_imu_truth(W.truth, W.omega_eb_b);
   return W;
 }

@@ -125,9 +125,38 @@ FilterConfig load_filter_config(const io::ConfigNode& node,
 
   // Absent: the defaults (has() still lets finish() suggest it for "integrty").
   if (node.has("integrity")) c.integrity = load_integrity_config(node.child("integrity"));
+  if (node.has("consider")) c.consider = load_consider_config(node.child("consider"));
 
   node.finish();
   return c;
+}
+
+ConsiderConfig load_consider_config(const io::ConfigNode& node) {
+  ConsiderConfig c;
+  c.boresight_sigma_rad = node.get_in_range_or("boresight_sigma_deg", 0.0, 10.0, 0.0) * kDegToRad;
+  c.focal_sigma = node.get_in_range_or("focal_sigma", 0.0, 0.5, 0.0);
+  c.principal_point_sigma_px = node.get_in_range_or("principal_point_sigma_px", 0.0, 100.0, 0.0);
+  c.distortion_sigma = node.get_in_range_or("distortion_sigma", 0.0, 1.0, 0.0);
+  c.model_scale_sigma = node.get_in_range_or("model_scale_sigma", 0.0, 0.5, 0.0);
+  const Vec3 p = node.get_vec3_or("pose_bias_sigma_m", Vec3::Zero());
+  const Vec3 a = node.get_vec3_or("pose_bias_sigma_deg", Vec3::Zero());
+  if ((p.array() < 0.0).any()) node.fail("pose_bias_sigma_m", "sigmas must be >= 0");
+  if ((a.array() < 0.0).any()) node.fail("pose_bias_sigma_deg", "sigmas must be >= 0");
+  c.pose_bias_sigma << p, a * kDegToRad;
+  c.pose_bias_tau_s = node.get_positive_or("pose_bias_tau_s", c.pose_bias_tau_s);
+  node.finish();
+  return c;
+}
+
+MatC ConsiderConfig::covariance() const {
+  VecC s = VecC::Zero();
+  s.segment<3>(cx::kBoresight).setConstant(boresight_sigma_rad);
+  s(cx::kFocal) = focal_sigma;
+  s.segment<2>(cx::kPrincipalPoint).setConstant(principal_point_sigma_px);
+  s(cx::kDistortion) = distortion_sigma;
+  s(cx::kModelScale) = model_scale_sigma;
+  s.segment<6>(cx::kPoseBias) = pose_bias_sigma;
+  return s.cwiseAbs2().asDiagonal();
 }
 
 FilterConfig load_filter_config_file(const std::string& path,

@@ -28,7 +28,12 @@ RelativeNavFilter::RelativeNavFilter(const FilterConfig& config, const NominalSt
       x_(initial),
       ins_(initial.wing),
       P_(0.5 * (P0 + P0.transpose())),
-      C_e_n_(C_e_n_at(initial.wing.p_eb_e)) {}
+      consider_(config.consider.active()),
+      P_cc_(config.consider.covariance()),
+      C_e_n_(C_e_n_at(initial.wing.p_eb_e)) {
+  consider_decay_per_s_.segment<6>(cx::kPoseBias)
+      .setConstant(1.0 / config.consider.pose_bias_tau_s);
+}
 
 RelativeNavFilter::RelativeNavFilter(const FilterConfig& config, const NominalState& initial)
     : RelativeNavFilter(config, initial, config.initial_covariance()) {}
@@ -66,6 +71,16 @@ void RelativeNavFilter::propagate_covariance() {
   PhiP.noalias() = Phi * P_;
   P_.noalias() = PhiP * Phi.transpose();
   P_ += Qd;
+  if (consider_) {
+    // The consider parameters are constants but the pose bias, a Gauss-Markov: decay D and its
+    // driving noise sigma^2 (1 - D^2) (exact discretisation).
+    const VecC D = (-consider_decay_per_s_ * pending_dt_s_).array().exp().matrix();
+    const Mat24xC PhiX = Phi * P_xc_;
+    P_xc_.noalias() = PhiX * D.asDiagonal();
+    P_cc_ = D.asDiagonal() * P_cc_ * D.asDiagonal();
+    const MatC C0 = config_.consider.covariance();
+    P_cc_.diagonal() += (C0.diagonal().array() * (1.0 - D.array().square())).matrix();
+  }
   enforce_covariance();
   pending_dt_s_ = 0.0;
   dv_n_sum_.setZero();
@@ -77,12 +92,21 @@ namespace {
 // The innovation z [-] h(x), S = H P H^T + R and, where S is positive definite, the NIS; returns
 // S's Cholesky factor. update() and evaluate() share it, so the gate sees bit for bit the NIS
 // that update() computes.
-Eigen::LLT<Mat6> innovate(const Mat6x24& Hx, const Mat24& P, const geo::RelativePose& predicted,
-                          const geo::RelativePoseMeasurement& z, Mat6x24& HP,
-                          UpdateResult& result) {
+// With consider parameters (Schmidt-Kalman), the innovation covariance and the gain's cross
+// term include them: with X = P_xc and C = P_cc,
+//   S = H P H^T + H X B^T + B X^T H^T + B C B^T + R,   K = (P H^T + X B^T) S^-1,
+// so HP carries (H P + B X^T) - the transposed numerator of K.
+Eigen::LLT<Mat6> innovate(const Mat6x24& Hx, const Mat24& P, const Mat24xC* X, const MatC* C,
+                          const geo::RelativePose& predicted, const geo::RelativePoseMeasurement& z,
+                          Mat6x24& HP, UpdateResult& result) {
   result.innovation = z.pose.boxminus(predicted);
   HP.noalias() = Hx * P;
+  if (X != nullptr) HP.noalias() += z.B * X->transpose();
   result.S.noalias() = HP * Hx.transpose();
+  if (X != nullptr) {
+    const Mat6xC HXC = Hx * *X + z.B * *C;  // (H X + B C)
+    result.S.noalias() += HXC * z.B.transpose();
+  }
   result.S += z.R;
   result.S = 0.5 * (result.S + result.S.transpose()).eval();
   Eigen::LLT<Mat6> llt(result.S);
@@ -110,7 +134,9 @@ UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
   Vec24 dx = Vec24::Zero();
   Mat6x24 Hx = measurement_jacobian(x_prior, config_.camera);
   Mat6x24 HP;
-  Eigen::LLT<Mat6> llt = innovate(Hx, P_, predicted_measurement(), z, HP, result);
+  const Mat24xC* X = consider_ ? &P_xc_ : nullptr;
+  const MatC* C = consider_ ? &P_cc_ : nullptr;
+  Eigen::LLT<Mat6> llt = innovate(Hx, P_, X, C, predicted_measurement(), z, HP, result);
   if (llt.info() != Eigen::Success) return result;
   Mat24x6 K = llt.solve(HP).transpose();  // K = P H^T S^-1 = (S^-1 H P)^T (2.18)
   Vec6 r = result.innovation;             // z [-] h(x_i)
@@ -125,8 +151,13 @@ UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
     r = r_next;
     Hx = measurement_jacobian(x_next, config_.camera);
     HP.noalias() = Hx * P_;
+    if (consider_) HP.noalias() += z.B * P_xc_.transpose();
     Mat6 S;
     S.noalias() = HP * Hx.transpose();
+    if (consider_) {
+      const Mat6xC HXC = Hx * P_xc_ + z.B * P_cc_;
+      S.noalias() += HXC * z.B.transpose();
+    }
     S += z.R;
     S = 0.5 * (S + S.transpose()).eval();
     llt.compute(S);
@@ -142,7 +173,21 @@ UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
   IKH.diagonal().array() += 1.0;
   Mat24 tmp;
   tmp.noalias() = IKH * P_;
-  P_.noalias() = tmp * IKH.transpose();
+  if (consider_) {
+    // The augmented Joseph form with the consider rows of K zero:
+    //   [P X; X^T C]+ = M [P X; X^T C] M^T + K R K^T,  M = [I - K H, -K B; 0, I]:
+    // P+ = ((I - KH) P - K B X^T)(I - KH)^T - ((I - KH) X - K B C)(K B)^T + K R K^T,
+    // X+ = (I - KH) X - K B C, C unchanged.
+    const Mat24xC KB = K * z.B;
+    tmp.noalias() -= KB * P_xc_.transpose();
+    Mat24xC X_next = IKH * P_xc_;
+    X_next.noalias() -= KB * P_cc_;
+    P_.noalias() = tmp * IKH.transpose();
+    P_.noalias() -= X_next * KB.transpose();
+    P_xc_ = X_next;
+  } else {
+    P_.noalias() = tmp * IKH.transpose();
+  }
   Mat24x6 KR;
   KR.noalias() = K * z.R;
   P_.noalias() += KR * K.transpose();
@@ -162,7 +207,8 @@ UpdateResult RelativeNavFilter::evaluate(const geo::RelativePoseMeasurement& z) 
   propagate_covariance();
   UpdateResult result;
   Mat6x24 HP;
-  innovate(measurement_jacobian(x_, config_.camera), P_, predicted_measurement(), z, HP, result);
+  innovate(measurement_jacobian(x_, config_.camera), P_, consider_ ? &P_xc_ : nullptr,
+           consider_ ? &P_cc_ : nullptr, predicted_measurement(), z, HP, result);
   return result;
 }
 
@@ -170,6 +216,8 @@ void RelativeNavFilter::snapshot(Snapshot& out) const {
   out.x = x_;
   out.ins_history = ins_.history();
   out.P = P_;
+  out.P_xc = P_xc_;
+  out.P_cc = P_cc_;
   out.pending_dt_s = pending_dt_s_;
   out.dv_n_sum = dv_n_sum_;
   out.C_e_n = C_e_n_;
@@ -181,6 +229,8 @@ void RelativeNavFilter::restore(const Snapshot& s) {
   x_ = s.x;
   ins_.restore(s.x.wing, s.ins_history);
   P_ = s.P;
+  P_xc_ = s.P_xc;
+  P_cc_ = s.P_cc;
   pending_dt_s_ = s.pending_dt_s;
   dv_n_sum_ = s.dv_n_sum;
   C_e_n_ = s.C_e_n;
@@ -191,6 +241,8 @@ void RelativeNavFilter::restore(const Snapshot& s) {
 void RelativeNavFilter::inflate_covariance(double factor) {
   if (!(factor >= 1.0)) return;  // never shrink: that would be overconfidence by fiat
   P_ *= factor;
+  // The augmented covariance scaled in the state's rows and columns only (PSD kept).
+  if (consider_) P_xc_ *= std::sqrt(factor);
 }
 
 void RelativeNavFilter::enforce_covariance() {

@@ -195,12 +195,20 @@ CameraSensorInfo read_camera_sensor(const std::string& path) {
   if (!(k(0) > 0.0 && k(1) > 0.0) || !k.allFinite()) {
     n.fail("intrinsics", "[fx, fy, cx, cy] with positive focal lengths");
   }
-  (void)n.get_string_or("distortion_model", "none");
+  // The lens (Kalibr / EuRoC names); frames are undistorted with it before the image update.
+  const std::string dm = n.get_string_or("distortion_model", "none");
+  const std::optional<render::DistortionModel> model_of = render::distortion_model_of(dm);
+  if (!model_of) {
+    n.fail("distortion_model",
+           "must be none, radial-tangential (radtan) or equidistant, got '" + dm + "'");
+  }
+  c.intrinsics.distortion = *model_of;
   if (n.has("distortion_coefficients")) {
     const Eigen::VectorXd d = n.get_vector("distortion_coefficients", 4);
-    if (!d.isZero(0.0)) {
-      n.fail("distortion_coefficients",
-             "prenav renders an ideal pinhole: images must be undistorted");
+    for (int i = 0; i < 4; ++i)
+      c.intrinsics.distortion_coefficients[static_cast<std::size_t>(i)] = d(i);
+    if (*model_of == render::DistortionModel::kNone && !d.isZero(0.0)) {
+      n.fail("distortion_coefficients", "non-zero coefficients need a distortion_model");
     }
   }
   c.intrinsics.width = static_cast<int>(res(0));

@@ -115,8 +115,13 @@ DatasetWriter::DatasetWriter(const std::string& dir, const ImuSensorInfo& imu,
       << "camera_model: pinhole\n"
       << "intrinsics: [" << fmt17(k.fx) << ", " << fmt17(k.fy) << ", " << fmt17(k.cx) << ", "
       << fmt17(k.cy) << "]\n"
-      << "distortion_model: radial-tangential\n"
-      << "distortion_coefficients: [0, 0, 0, 0]\n"
+      << "distortion_model: "
+      << (k.distortion == render::DistortionModel::kEquidistant ? "equidistant"
+                                                                : "radial-tangential")
+      << "\n"
+      << "distortion_coefficients: [" << fmt17(k.distortion_coefficients[0]) << ", "
+      << fmt17(k.distortion_coefficients[1]) << ", " << fmt17(k.distortion_coefficients[2]) << ", "
+      << fmt17(k.distortion_coefficients[3]) << "]\n"
       << t_bs_text(camera->mount.C_W_c.transpose(), camera->mount.p_c_W_m);
     if (!f) throw std::runtime_error("cannot write " + (root / "cam0/sensor.yaml").string());
     cam_ = open_or_throw(root / kCamCsv, "#timestamp [ns],filename\n");

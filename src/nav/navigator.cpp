@@ -2,6 +2,7 @@
 #include <prenav/render/model.hpp>
 #include <prenav/update/pose_renderer.hpp>
 #include <prenav/vision/frame_history.hpp>
+#include <prenav/vision/undistort.hpp>
 
 #include <opencv2/imgproc.hpp>
 
@@ -31,15 +32,17 @@ class ImageMeasurer final : public FrameMeasurer {
  public:
   ImageMeasurer(const ImageConfig& c, const render::Mesh& mesh)
       : pyramid_(c.renderer, mesh, c.update.required_downscales()),
-        updater_(c.update, pyramid_.levels()) {}
+        updater_(c.update, pyramid_.levels()),
+        undistort_(c.renderer.camera) {}
   update::UpdateResult measure(const geo::RelativePose& predicted, const geo::Mat6& prior,
                                const cv::Mat& frame, double t_s) override {
-    return updater_.update(predicted, prior, frame, t_s);
+    return updater_.update(predicted, prior, undistort_.apply(frame), t_s);
   }
 
  private:
   update::RendererPyramid pyramid_;
   update::ImageUpdater updater_;
+  vision::Undistorter undistort_;
 };
 
 }  // namespace

@@ -58,6 +58,22 @@ cv::Mat Atlas::tile(int k) const {
   return image_.rowRange(k * tile_height_, (k + 1) * tile_height_);
 }
 
+cv::Mat Atlas::surface(int k) const {
+  if (surface_.empty()) throw std::logic_error("the renderer has no geometry outputs");
+  if (k < 0 || k >= tile_count_) {
+    throw std::out_of_range(fmt::format("tile {} of an atlas of {}", k, tile_count_));
+  }
+  return surface_.rowRange(k * tile_height_, (k + 1) * tile_height_);
+}
+
+cv::Mat Atlas::groups(int k) const {
+  if (groups_.empty()) throw std::logic_error("the renderer has no geometry outputs");
+  if (k < 0 || k >= tile_count_) {
+    throw std::out_of_range(fmt::format("tile {} of an atlas of {}", k, tile_count_));
+  }
+  return groups_.rowRange(k * tile_height_, (k + 1) * tile_height_);
+}
+
 namespace {
 
 constexpr const char* kShaderFiles[] = {"ir.vert", "ir.geom", "ir.frag"};
@@ -113,7 +129,21 @@ struct Vertex {
   float position[3];
   float normal[3];
   float temperature;
+  float group;
 };
+
+std::vector<Vertex> vertices_of(const Mesh& mesh) {
+  std::vector<Vertex> vertices(mesh.positions_L.size());
+  for (std::size_t i = 0; i < vertices.size(); ++i) {
+    for (int k = 0; k < 3; ++k) {
+      vertices[i].position[k] = mesh.positions_L[i][k];
+      vertices[i].normal[k] = mesh.normals_L[i][k];
+    }
+    vertices[i].temperature = mesh.temperature[i];
+    vertices[i].group = mesh.group.empty() ? 0.0f : static_cast<float>(mesh.group[i]);
+  }
+  return vertices;
+}
 
 }  // namespace
 
@@ -129,13 +159,16 @@ struct BatchRenderer::Impl {
   bool persistent = false;
   GLuint program = 0, vao = 0, vbo = 0, ibo = 0, ubo = 0, pbo = 0;
   GLuint color = 0, depth = 0;
+  GLuint surface = 0, groups = 0;  // geometry_outputs: lead-frame surface point, group emission
   GLsizei index_count = 0;
+  std::size_t vertex_count = 0;
+  std::size_t color_bytes = 0, surface_bytes = 0, groups_bytes = 0;  // per tile
   GLint first_tile_location = -1;
   void* mapped = nullptr;
   std::vector<unsigned char> owned;  // the atlas when the PBO cannot stay mapped
   std::vector<float> pose_data;
   struct Target {
-    GLuint fbo = 0, color_view = 0, depth_view = 0;
+    GLuint fbo = 0, color_view = 0, depth_view = 0, surface_view = 0, groups_view = 0;
   };
   std::map<int, Target> targets;  // by tile count (texture views) or one at max_tiles
   Atlas atlas;
@@ -155,6 +188,8 @@ struct BatchRenderer::Impl {
       glDeleteFramebuffers(1, &t.fbo);
       if (t.color_view != color) glDeleteTextures(1, &t.color_view);
       if (t.depth_view != depth) glDeleteTextures(1, &t.depth_view);
+      if (t.surface_view != surface) glDeleteTextures(1, &t.surface_view);
+      if (t.groups_view != groups) glDeleteTextures(1, &t.groups_view);
     }
     if (mapped != nullptr) {
       glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo);
@@ -162,8 +197,8 @@ struct BatchRenderer::Impl {
     }
     const GLuint buffers[] = {vbo, ibo, ubo, pbo};
     glDeleteBuffers(4, buffers);
-    const GLuint textures[] = {color, depth};
-    glDeleteTextures(2, textures);
+    const GLuint textures[] = {color, depth, surface, groups};
+    glDeleteTextures(4, textures);
     glDeleteVertexArrays(1, &vao);
     glDeleteProgram(program);
   }
@@ -209,6 +244,7 @@ struct BatchRenderer::Impl {
     if (vs_layer) header += "#extension GL_ARB_shader_viewport_layer_array : require\n";
     header += fmt::format("#define PRENAV_MAX_TILES {}\n", max_tiles);
     if (vs_layer) header += "#define PRENAV_VS_LAYER 1\n";
+    if (config.geometry_outputs) header += "#define PRENAV_GEOMETRY_OUTPUTS 1\n";
     std::vector<GLuint> shaders{compile(GL_VERTEX_SHADER, header, dir / "ir.vert")};
     if (!vs_layer) shaders.push_back(compile(GL_GEOMETRY_SHADER, header, dir / "ir.geom"));
     shaders.push_back(compile(GL_FRAGMENT_SHADER, header, dir / "ir.frag"));
@@ -252,14 +288,8 @@ struct BatchRenderer::Impl {
                 static_cast<float>(config.grazing_darkening));
 
     // ---- geometry
-    std::vector<Vertex> vertices(mesh.positions_L.size());
-    for (std::size_t i = 0; i < vertices.size(); ++i) {
-      for (int k = 0; k < 3; ++k) {
-        vertices[i].position[k] = mesh.positions_L[i][k];
-        vertices[i].normal[k] = mesh.normals_L[i][k];
-      }
-      vertices[i].temperature = mesh.temperature[i];
-    }
+    const std::vector<Vertex> vertices = vertices_of(mesh);
+    vertex_count = vertices.size();
     glGenVertexArrays(1, &vao);
     glBindVertexArray(vao);
     glGenBuffers(1, &vbo);
@@ -281,6 +311,9 @@ struct BatchRenderer::Impl {
     glEnableVertexAttribArray(2);
     glVertexAttribPointer(2, 1, GL_FLOAT, GL_FALSE, sizeof(Vertex),
                           reinterpret_cast<void*>(offsetof(Vertex, temperature)));
+    glEnableVertexAttribArray(3);
+    glVertexAttribPointer(3, 1, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                          reinterpret_cast<void*>(offsetof(Vertex, group)));
 
     glGenBuffers(1, &ubo);
     glBindBuffer(GL_UNIFORM_BUFFER, ubo);
@@ -292,9 +325,19 @@ struct BatchRenderer::Impl {
     // ---- render targets: one layer per tile
     color = make_array(GL_R8, GL_RED, GL_UNSIGNED_BYTE);
     depth = make_array(GL_DEPTH_COMPONENT32F, GL_DEPTH_COMPONENT, GL_FLOAT);
+    const auto px = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+    color_bytes = px;
+    if (config.geometry_outputs) {
+      surface = make_array(GL_RGBA32F, GL_RGBA, GL_FLOAT);
+      groups = make_array(GL_RGBA8, GL_RGBA, GL_UNSIGNED_BYTE);
+      surface_bytes = 16 * px;
+      groups_bytes = 4 * px;
+    }
 
-    // ---- readback buffer
-    const auto bytes = static_cast<GLsizeiptr>(max_tiles) * w * h;
+    // ---- readback buffer: the intensity of every tile, then (geometry outputs) the surface
+    // points, then the group emissions
+    const auto bytes = static_cast<GLsizeiptr>(max_tiles) *
+                       static_cast<GLsizeiptr>(color_bytes + surface_bytes + groups_bytes);
     glGenBuffers(1, &pbo);
     glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo);
     if (persistent) {
@@ -334,6 +377,19 @@ struct BatchRenderer::Impl {
     check_gl("renderer setup");
   }
 
+  void update_mesh(const Mesh& mesh) {
+    if (mesh.positions_L.size() != vertex_count || mesh.normals_L.size() != vertex_count ||
+        mesh.temperature.size() != vertex_count) {
+      throw std::invalid_argument("update_mesh: another vertex count than the renderer's mesh");
+    }
+    context.make_current();
+    const std::vector<Vertex> vertices = vertices_of(mesh);
+    glBindBuffer(GL_ARRAY_BUFFER, vbo);
+    glBufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(vertices.size() * sizeof(Vertex)),
+                    vertices.data());
+    check_gl("update_mesh");
+  }
+
   GLuint make_array(GLenum internal, GLenum format, GLenum type) const {
     GLuint tex = 0;
     glGenTextures(1, &tex);
@@ -357,21 +413,27 @@ struct BatchRenderer::Impl {
     auto it = targets.find(key);
     if (it != targets.end()) return it->second;
     Target t;
-    if (texture_views) {
-      glGenTextures(1, &t.color_view);
-      glTextureView(t.color_view, GL_TEXTURE_2D_ARRAY, color, GL_R8, 0, 1, 0,
-                    static_cast<GLuint>(n));
-      glGenTextures(1, &t.depth_view);
-      glTextureView(t.depth_view, GL_TEXTURE_2D_ARRAY, depth, GL_DEPTH_COMPONENT32F, 0, 1, 0,
-                    static_cast<GLuint>(n));
-    } else {
-      t.color_view = color;
-      t.depth_view = depth;
-    }
+    const auto view = [&](GLuint tex, GLenum format) {
+      if (!texture_views) return tex;
+      GLuint v = 0;
+      glGenTextures(1, &v);
+      glTextureView(v, GL_TEXTURE_2D_ARRAY, tex, format, 0, 1, 0, static_cast<GLuint>(n));
+      return v;
+    };
+    t.color_view = view(color, GL_R8);
+    t.depth_view = view(depth, GL_DEPTH_COMPONENT32F);
     glGenFramebuffers(1, &t.fbo);
     glBindFramebuffer(GL_FRAMEBUFFER, t.fbo);
     glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, t.color_view, 0);
     glFramebufferTexture(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, t.depth_view, 0);
+    if (config.geometry_outputs) {
+      t.surface_view = view(surface, GL_RGBA32F);
+      t.groups_view = view(groups, GL_RGBA8);
+      glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, t.surface_view, 0);
+      glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT2, t.groups_view, 0);
+      const GLenum buffers[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+      glDrawBuffers(3, buffers);
+    }
     const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
     if (status != GL_FRAMEBUFFER_COMPLETE) {
       throw std::runtime_error(fmt::format("render framebuffer incomplete: 0x{:04X}", status));
@@ -413,16 +475,28 @@ struct BatchRenderer::Impl {
                               std::min(chunk, n - first));
     }
 
-    // One transfer of the n layers into the pixel buffer, then wait for it.
-    const auto bytes = static_cast<std::size_t>(n) * static_cast<std::size_t>(w * h);
+    // One transfer per output of the n layers into the pixel buffer, then wait for them.
+    const auto un = static_cast<std::size_t>(n);
+    const std::size_t off_surface = un * color_bytes;
+    const std::size_t off_groups = off_surface + un * surface_bytes;
+    const std::size_t bytes = off_groups + un * groups_bytes;
     glBindBuffer(GL_PIXEL_PACK_BUFFER, pbo);
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
-    if (sub_image) {
-      glGetTextureSubImage(color, 0, 0, 0, 0, w, h, n, GL_RED, GL_UNSIGNED_BYTE,
-                           static_cast<GLsizei>(bytes), nullptr);
-    } else {
-      glBindTexture(GL_TEXTURE_2D_ARRAY, color);
-      glGetTexImage(GL_TEXTURE_2D_ARRAY, 0, GL_RED, GL_UNSIGNED_BYTE, nullptr);
+    const auto read = [&](GLuint tex, GLenum format, GLenum type, std::size_t offset,
+                          std::size_t size) {
+      void* at = reinterpret_cast<void*>(offset);  // NOLINT: an offset into the bound PBO
+      if (sub_image) {
+        glGetTextureSubImage(tex, 0, 0, 0, 0, w, h, n, format, type, static_cast<GLsizei>(size),
+                             at);
+      } else {
+        glBindTexture(GL_TEXTURE_2D_ARRAY, tex);
+        glGetTexImage(GL_TEXTURE_2D_ARRAY, 0, format, type, at);
+      }
+    };
+    read(color, GL_RED, GL_UNSIGNED_BYTE, 0, un * color_bytes);
+    if (config.geometry_outputs) {
+      read(surface, GL_RGBA, GL_FLOAT, off_surface, un * surface_bytes);
+      read(groups, GL_RGBA, GL_UNSIGNED_BYTE, off_groups, un * groups_bytes);
     }
     GLsync fence = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
     GLenum wait = GL_TIMEOUT_EXPIRED;
@@ -443,6 +517,10 @@ struct BatchRenderer::Impl {
     glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
     check_gl("render");
     atlas.image_ = cv::Mat(n * h, w, CV_8UC1, pixels);
+    if (config.geometry_outputs) {
+      atlas.surface_ = cv::Mat(n * h, w, CV_32FC4, pixels + off_surface);
+      atlas.groups_ = cv::Mat(n * h, w, CV_8UC4, pixels + off_groups);
+    }
     atlas.tile_count_ = n;
     atlas.tile_width_ = w;
     atlas.tile_height_ = h;
@@ -458,6 +536,7 @@ const Atlas& BatchRenderer::render(const std::vector<geo::RelativePose>& poses) 
 }
 int BatchRenderer::max_tiles() const { return impl_->max_tiles; }
 const RendererConfig& BatchRenderer::config() const { return impl_->config; }
+void BatchRenderer::update_mesh(const Mesh& mesh) { impl_->update_mesh(mesh); }
 const EglContext& BatchRenderer::context() const { return impl_->context; }
 
 }  // namespace prenav::render

@@ -16,8 +16,30 @@ CameraIntrinsics CameraIntrinsics::from_config(const io::ConfigNode& node) {
   c.height = node.get_int("height_px");
   if (c.width <= 0) node.fail("width_px", "must be > 0, got " + std::to_string(c.width));
   if (c.height <= 0) node.fail("height_px", "must be > 0, got " + std::to_string(c.height));
+  if (node.has("distortion_model")) {
+    const std::string name = node.get_string("distortion_model");
+    const std::optional<DistortionModel> m = distortion_model_of(name);
+    if (!m) {
+      node.fail("distortion_model",
+                "must be none, radtan (radial-tangential) or equidistant, got '" + name + "'");
+    }
+    c.distortion = *m;
+  }
+  if (node.has("distortion_coefficients")) {
+    const Eigen::VectorXd d = node.get_vector("distortion_coefficients", 4);
+    for (int k = 0; k < 4; ++k) c.distortion_coefficients[static_cast<std::size_t>(k)] = d(k);
+    if (c.distortion == DistortionModel::kNone && d.cwiseAbs().maxCoeff() > 0.0) {
+      node.fail("distortion_coefficients", "non-zero coefficients need a distortion_model");
+    }
+  }
   node.finish();
   return c;
+}
+
+std::optional<DistortionModel> distortion_model_of(const std::string& name) {
+  if (name == "radial-tangential" || name == "pinhole-radtan") return DistortionModel::kRadTan;
+  if (name == "equi" || name == "fisheye") return DistortionModel::kEquidistant;
+  return io::value_of(kDistortionModelNames, name);
 }
 
 CameraIntrinsics CameraIntrinsics::downscaled(int factor) const {
@@ -31,6 +53,8 @@ CameraIntrinsics CameraIntrinsics::downscaled(int factor) const {
   c.cy = (cy + 0.5) / f - 0.5;
   c.width = width / factor;
   c.height = height / factor;
+  c.distortion = distortion;  // a property of the lens, in normalised coordinates
+  c.distortion_coefficients = distortion_coefficients;
   if (c.width < 1 || c.height < 1) {
     throw std::invalid_argument("downscale factor leaves an empty image");
   }

@@ -238,7 +238,15 @@ Mesh load_model(const std::string& sidecar_yaml_or_model_path) {
       if (box.box.contains(mesh.positions_L[i])) mesh.temperature[i] = box.value;
     }
   }
+  assign_temperature_groups(mesh);
   return mesh;
+}
+
+void assign_temperature_groups(Mesh& mesh) {
+  mesh.group.resize(mesh.temperature.size());
+  for (std::size_t i = 0; i < mesh.temperature.size(); ++i) {
+    mesh.group[i] = temperature_group(mesh.temperature[i]);
+  }
 }
 
 }  // namespace prenav::render

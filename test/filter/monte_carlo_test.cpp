@@ -90,8 +90,18 @@ Mat6 sensor_R() {
   return sigma.cwiseAbs2().asDiagonal();
 }
 
+// The sensitivity of a pose measured in a camera turned by a small rotation b (camera axes)
+// from the one the filter believes: s_true = s + [s x] b, dphi = -b (the Schmidt test's B).
+Mat6xC boresight_sensitivity(const geo::RelativePose& pose) {
+  Mat6xC B = Mat6xC::Zero();
+  B.block<3, 3>(0, cx::kBoresight) = geo::skew(pose.s_c);
+  B.block<3, 3>(3, cx::kBoresight) = -Mat3::Identity();
+  return B;
+}
+
 McResult run_monte_carlo(const std::string& preset, bool updates, std::uint64_t seed0,
-                         int update_iterations = 1) {
+                         int update_iterations = 1, double boresight_sigma_rad = 0.0,
+                         bool consider = false) {
   ins::ImuErrorModel imu =
       ins::load_imu_preset(std::string(PRENAV_SOURCE_DIR) + "/config/imu/" + preset + ".yaml");
   imu.gyro_scale_factor_sigma = 0.0;
@@ -130,6 +140,7 @@ McResult run_monte_carlo(const std::string& preset, bool updates, std::uint64_t 
   // HG-1700. At a tenth of the angles these terms are a hundred times smaller.
   config.initial.roll_pitch_rad = 0.1 * kDegToRad;
   config.initial.heading_rad = 0.5 * kDegToRad;
+  if (consider) config.consider.boresight_sigma_rad = boresight_sigma_rad;
   const Mat24 P0 = config.initial_covariance();
   const Mat6 R = sensor_R();
 
@@ -162,6 +173,12 @@ McResult run_monte_carlo(const std::string& preset, bool updates, std::uint64_t 
     dx0.segment<3>(ix::kAccBias) = x_true.accel_bias_b;  // estimates start at zero
     dx0.segment<3>(ix::kGyroBias) = x_true.gyro_bias_b;
     RelativeNavFilter f(config, boxplus(x_true, -dx0), P0);
+    // A camera misaligned by b ~ N(0, sigma^2) per axis, the same all run long (drawn after
+    // the other draws, so runs without it are unchanged).
+    VecC bias = VecC::Zero();
+    if (boresight_sigma_rad > 0.0) {
+      for (int i = 0; i < 3; ++i) bias(cx::kBoresight + i) = boresight_sigma_rad * normal(rng);
+    }
 
     for (int k = 1; k <= kEpochs * per_epoch; ++k) {
       f.propagate(sim.corrupt(ideal[k - 1]));
@@ -173,7 +190,9 @@ McResult run_monte_carlo(const std::string& preset, bool updates, std::uint64_t 
         z.R = R;
         Vec6 v;
         for (int i = 0; i < 6; ++i) v[i] = std::sqrt(R(i, i)) * normal(rng);
-        z.pose = truth_pose[e].boxplus(v);
+        const Mat6xC B = boresight_sensitivity(truth_pose[e]);
+        z.pose = truth_pose[e].boxplus(v + B * bias);
+        if (consider) z.B = B;
         const UpdateResult r = f.update(z);
         EXPECT_TRUE(r.applied);
         out.nis.values[e - 1] += r.nis / kRuns;
@@ -245,6 +264,21 @@ TEST(FilterMonteCarlo, PoseSensorH764gIsConsistent) {
   expect_consistent(r.nees24, "NEES (24 states)");
   expect_consistent(r.nees6, "NEES (6 relative-pose states)");
   expect_consistent(r.nis, "NIS");
+}
+
+// A systematic error - a camera misaligned by 0.2 deg per axis (0.2 m across the view at
+// 58 m, against the sensor's 0.1 m), the same in every frame of a run - is not white noise: a
+// filter that treats each frame's error as independent averages it away and is confidently
+// wrong. Carried as consider parameters (Schmidt-Kalman, ConsiderConfig) it is consistent.
+TEST(FilterMonteCarlo, ABoresightBiasIsConsistentOnlyAsAConsiderParameter) {
+  const double sigma = 0.2 * kDegToRad;
+  const McResult without = run_monte_carlo("h764g", true, 5000, 1, sigma, false);
+  report("H764-G pose sensor, 0.2 deg boresight bias as noise", without);
+  EXPECT_GT(without.nees6.time_average(), 2.0 * without.nees6.hi);
+  const McResult with = run_monte_carlo("h764g", true, 5000, 1, sigma, true);
+  report("H764-G pose sensor, 0.2 deg boresight bias as a consider parameter", with);
+  expect_consistent(with.nees6, "NEES (6 relative-pose states)");
+  expect_consistent(with.nis, "NIS");
 }
 
 TEST(FilterMonteCarlo, FreeInertialHg1700ErrorsGrowAsPredicted) {

@@ -4,8 +4,8 @@
 // before the bad record; skip: it is dropped and counted).
 #include <prenav/geo/rotation.hpp>
 #include <prenav/io/dataset.hpp>
-#include <prenav/io/tum.hpp>
 #include <prenav/io/dataset_writer.hpp>
+#include <prenav/io/tum.hpp>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -355,25 +355,56 @@ TEST(DatasetBadInput, UnreadableAndWrongSizeImages) {
 TEST(DatasetBadInput, BadSensorYamlNamesFileLineAndKey) {
   const fs::path dir = fresh("bad_yaml");
   write_small(dir);
-  std::vector<std::string> v = lines_of(dir / "cam0/sensor.yaml");
-  int line = 0;
-  for (std::size_t k = 0; k < v.size(); ++k) {
-    if (v[k].rfind("distortion_coefficients", 0) == 0) {
-      v[k] = "distortion_coefficients: [0.1, 0, 0, 0]";
-      line = static_cast<int>(k) + 1;
+  const std::vector<std::string> original = lines_of(dir / "cam0/sensor.yaml");
+  // Rewrites one key's line of cam0/sensor.yaml; returns its line number.
+  const auto set = [&](const std::string& key, const std::string& line_text) {
+    std::vector<std::string> v = original;
+    int line = 0;
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      if (v[k].rfind(key, 0) == 0) {
+        v[k] = line_text;
+        line = static_cast<int>(k) + 1;
+      }
     }
-  }
-  {
     std::ofstream f(dir / "cam0/sensor.yaml");
     for (const std::string& l : v) f << l << "\n";
-  }
-  try {
-    load_dataset(dir.string());
-    FAIL() << "no error";
-  } catch (const DatasetError& e) {
-    const std::string want =
-        "cam0/sensor.yaml:" + std::to_string(line) + ": distortion_coefficients";
-    EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << e.what();
+    return line;
+  };
+  // A lens the replay undistorts: radial-tangential coefficients are read as written.
+  set("distortion_coefficients", "distortion_coefficients: [-0.05, 0.01, 0.001, -0.002]");
+  const Dataset ok = load_dataset(dir.string());
+  ASSERT_TRUE(ok.camera);
+  EXPECT_EQ(ok.camera->intrinsics.distortion, render::DistortionModel::kRadTan);
+  EXPECT_EQ(ok.camera->intrinsics.distortion_coefficients[0], -0.05);
+  EXPECT_EQ(ok.camera->intrinsics.distortion_coefficients[3], -0.002);
+  // An unknown model, and coefficients without a model: file, line and key.
+  for (const auto& [key, text] :
+       {std::pair<std::string, std::string>{"distortion_model", "distortion_model: barrel"},
+        {"distortion_model", "distortion_model: none"}}) {
+    const int line = set(key, text);
+    if (text.find("none") != std::string::npos) {
+      // "none" with the non-zero coefficients written above
+      std::vector<std::string> v = lines_of(dir / "cam0/sensor.yaml");
+      for (std::string& l : v) {
+        if (l.rfind("distortion_coefficients", 0) == 0)
+          l = "distortion_coefficients: [0.1, 0, 0, 0]";
+      }
+      std::ofstream f(dir / "cam0/sensor.yaml");
+      for (const std::string& l : v) f << l << "\n";
+    }
+    try {
+      load_dataset(dir.string());
+      FAIL() << "no error for " << text;
+    } catch (const DatasetError& e) {
+      const bool none = text.find("none") != std::string::npos;
+      const std::string want =
+          "cam0/sensor.yaml:" + (none ? std::string("") : std::to_string(line) + ": ") +
+          (none ? "" : key);
+      EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << e.what();
+      if (none) {
+        EXPECT_NE(std::string(e.what()).find("distortion_coefficients"), std::string::npos);
+      }
+    }
   }
 }
 

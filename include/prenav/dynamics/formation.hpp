@@ -84,12 +84,16 @@ inline constexpr io::EnumName<FormationSchedule::Mode> kFormationModeNames[] = {
 FormationOffset formation_offset(const FormationGeometry& geometry,
                                  const FormationSchedule& schedule, double t_s);
 
+class Wander;
+
 /// The wing's trajectory in a formation with `lead`.
 class Formation : public RigidTrajectory {
  public:
   /// Throws std::invalid_argument for a null lead or a transition of non-positive duration.
+  /// With a `wander` (dynamics/perturbed_flight.hpp) the wing's origin wanders about r_L(t)
+  /// and its attitude about the lead's: C_W_e = C_L_e C_W_L(t).
   Formation(std::shared_ptr<const RigidTrajectory> lead, FormationGeometry geometry,
-            FormationSchedule schedule);
+            FormationSchedule schedule, std::shared_ptr<const Wander> wander = nullptr);
 
   RigidMotion motion(double t_s) const override;
 
@@ -106,6 +110,7 @@ class Formation : public RigidTrajectory {
   std::shared_ptr<const RigidTrajectory> lead_;
   FormationGeometry geometry_;
   FormationSchedule schedule_;
+  std::shared_ptr<const Wander> wander_;
 };
 
 }  // namespace prenav::dynamics

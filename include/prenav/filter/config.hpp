@@ -75,6 +75,27 @@ struct IntegrityConfig {
   double repeated_frame_window_s = 10.0;
 };
 
+/// The consider parameters' 1-sigma prior (filter/state.hpp, cx::): how well the camera is
+/// calibrated and the tanker modelled. Zero sigmas: not carried (the measurement's R alone).
+/// Constants per flight but the pose bias, a first-order Gauss-Markov of pose_bias_tau_s (what
+/// the airframe's deformation and the boom's motion leave in the fit changes with them).
+struct ConsiderConfig {
+  double boresight_sigma_rad = 0.0;  // per axis
+  double focal_sigma = 0.0;
+  double principal_point_sigma_px = 0.0;  // per axis
+  double distortion_sigma = 0.0;          // fraction of the calibrated distortion
+  double model_scale_sigma = 0.0;
+  Vec6 pose_bias_sigma = Vec6::Zero();  // [m m m rad rad rad]
+  double pose_bias_tau_s = 10.0;
+  bool active() const {
+    return boresight_sigma_rad > 0.0 || focal_sigma > 0.0 || principal_point_sigma_px > 0.0 ||
+           distortion_sigma > 0.0 || model_scale_sigma > 0.0 ||
+           (pose_bias_sigma.array() > 0.0).any();
+  }
+  /// The prior covariance (diagonal).
+  MatC covariance() const;
+};
+
 struct FilterConfig {
   double filter_rate_hz = 10.0;  // covariance propagation rate (the INS runs at the IMU rate)
   // Relinearisations of a relative-pose update at most (iterated EKF; 1: the plain EKF update);
@@ -84,6 +105,7 @@ struct FilterConfig {
   ins::ImuErrorModel imu;  // wing IMU (3.1)-(3.4); scale factors are not estimated
   InitialUncertainty initial;
   IntegrityConfig integrity;
+  ConsiderConfig consider;
   CameraMount camera =
       CameraMount::from_boresight_rpy(Vec3(5.0, 0.0, 0.3), Vec3(0.0, 28.0 * geo::kDegToRad, 0.0));
 
@@ -92,6 +114,9 @@ struct FilterConfig {
   /// The 18 PSDs of w (3.19), the diagonal of Q.
   Vec18 noise_psd() const;
 };
+
+/// Read a `consider` mapping (every key optional; see config/filter.yaml).
+ConsiderConfig load_consider_config(const io::ConfigNode& node);
 
 /// Read an `integrity` mapping (every key required; see config/filter.yaml).
 IntegrityConfig load_integrity_config(const io::ConfigNode& node);

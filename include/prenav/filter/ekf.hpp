@@ -82,6 +82,8 @@ class RelativeNavFilter {
     NominalState x;
     ins::StrapdownHistory ins_history;
     Mat24 P = Mat24::Zero();
+    Mat24xC P_xc = Mat24xC::Zero();
+    MatC P_cc = MatC::Zero();
     double pending_dt_s = 0.0;
     Vec3 dv_n_sum = Vec3::Zero();
     Mat3 C_e_n = Mat3::Identity();
@@ -93,6 +95,10 @@ class RelativeNavFilter {
 
   const NominalState& nominal() const { return x_; }
   const Mat24& covariance() const { return P_; }
+  /// The consider parameters' cross-covariance with the state and their own covariance
+  /// (ConsiderConfig; zero when it is inactive).
+  const Mat24xC& consider_cross_covariance() const { return P_xc_; }
+  const MatC& consider_covariance() const { return P_cc_; }
   double covariance_time_s() const { return x_.wing.t_s - pending_dt_s_; }
   const FilterConfig& config() const { return config_; }
   /// The reference speed the lead's v_x deviation decays toward (LeadModelConfig).
@@ -106,6 +112,12 @@ class RelativeNavFilter {
   NominalState x_;
   ins::Strapdown ins_;
   Mat24 P_;
+  // Schmidt-Kalman consider parameters (ConsiderConfig): propagated and updated in P's cross
+  // terms, never estimated. Only when the configuration carries them.
+  bool consider_ = false;
+  Mat24xC P_xc_ = Mat24xC::Zero();
+  MatC P_cc_ = MatC::Zero();
+  VecC consider_decay_per_s_ = VecC::Zero();  // 1 / tau of the Gauss-Markov ones, else 0
   double pending_dt_s_ = 0.0;
   Vec3 dv_n_sum_ = Vec3::Zero();   // integral of the specific force in n over the pending time
   Mat3 C_e_n_ = Mat3::Identity();  // NED at the wing, refreshed at each covariance step

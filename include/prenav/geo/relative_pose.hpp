@@ -37,12 +37,18 @@ struct RelativePose {
   }
 };
 
+/// How many consider parameters a measurement can depend on (filter/state.hpp names them).
+inline constexpr int kConsiderDim = 14;
+
 /// A relative-pose measurement (from the image update, or a synthetic pose sensor) with its
 /// 6x6 covariance R in the perturbation coordinates above.
 struct RelativePoseMeasurement {
   double t_s = 0.0;
   RelativePose pose;
   Mat6 R = Mat6::Identity();
+  // Sensitivity to the filter's consider parameters (filter/state.hpp, cx::): z = h(x) +
+  // B c + v with v ~ N(0, R). Zero: the measurement does not depend on them.
+  Eigen::Matrix<double, 6, kConsiderDim> B = Eigen::Matrix<double, 6, kConsiderDim>::Zero();
 };
 
 }  // namespace prenav::geo

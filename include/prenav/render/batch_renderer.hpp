@@ -56,6 +56,10 @@ struct RendererConfig {
   int tiles_per_draw = 0;              // 0: all tiles in one instanced draw; k: draws of k
   bool force_geometry_shader = false;  // layer through a geometry shader even where the
                                        // vertex shader could (tests both paths)
+  // Two more outputs per tile (Atlas::surface, Atlas::groups): the lead-frame point seen at
+  // each pixel, and the emission split by temperature group - what the direct image update
+  // needs for its one-render Jacobian and its photometric fit.
+  bool geometry_outputs = false;
 
   /// Keys: camera (mapping, CameraIntrinsics::from_config), downscale, platform
   /// (auto|surfaceless|device), near_m, far_m, shader_dir, max_tiles, grazing_darkening,
@@ -80,10 +84,17 @@ class Atlas {
   const cv::Mat& image() const { return image_; }
   /// A view of tile k (no copy).
   cv::Mat tile(int k) const;
+  /// With RendererConfig::geometry_outputs: tile k's lead-frame surface point (CV_32FC4:
+  /// x_L, y_L, z_L in metres and 1 where the model covers the pixel, all 0 elsewhere) and its
+  /// emission by temperature group (CV_8UC4: channel g holds the intensity where the pixel
+  /// shows group g of Mesh::group, 0 in the other channels). Views, no copy.
+  cv::Mat surface(int k) const;
+  cv::Mat groups(int k) const;
+  bool has_geometry_outputs() const { return !surface_.empty(); }
 
  private:
   friend class BatchRenderer;
-  cv::Mat image_;
+  cv::Mat image_, surface_, groups_;
   int tile_count_ = 0, tile_width_ = 0, tile_height_ = 0;
 };
 
@@ -101,6 +112,10 @@ class BatchRenderer {
 
   /// Render poses[k] into tile k; 1 <= poses.size() <= max_tiles().
   const Atlas& render(const std::vector<geo::RelativePose>& poses);
+  /// Replace the mesh's vertex attributes (positions, normals, temperatures, groups) by those
+  /// of `mesh`, which must have the same vertices (a deformed or re-temperatured copy of it:
+  /// the simulator's truth airframe); std::invalid_argument otherwise.
+  void update_mesh(const Mesh& mesh);
   int max_tiles() const;
   const RendererConfig& config() const;
   const EglContext& context() const;

@@ -45,7 +45,11 @@ struct Mesh {
   std::vector<Eigen::Vector3f> positions_L;  // lead-frame metres
   std::vector<Eigen::Vector3f> normals_L;    // unit, lead frame (smooth within 60 deg creases)
   std::vector<float> temperature;            // per-vertex IR emission 0..1
-  std::vector<std::uint32_t> indices;        // triangles, 3 per face
+  // Per-vertex temperature group (temperature_group()): the classes of parts whose IR
+  // brightness varies together (airframe, warm engine parts, exhaust); the direct image
+  // update fits one gain per group.
+  std::vector<std::uint8_t> group;
+  std::vector<std::uint32_t> indices;  // triangles, 3 per face
   std::vector<MeshPart> parts;
   bool closed_outward = false;  // closed, counter-clockwise from outside: back faces cullable
 
@@ -54,6 +58,14 @@ struct Mesh {
   /// Bounds of the vertices used by the parts whose material contains none of `excluded`.
   Eigen::AlignedBox3f bounds_L_excluding(const std::vector<std::string>& excluded) const;
 };
+
+/// The temperature group of an emission: 0 the airframe (< 0.6), 1 warm engine parts (< 0.8),
+/// 2 the exhaust; group 3 is free for parts a caller separates.
+inline std::uint8_t temperature_group(float t) {
+  return static_cast<std::uint8_t>(t < 0.6f ? 0 : (t < 0.8f ? 1 : 2));
+}
+/// Mesh::group from Mesh::temperature.
+void assign_temperature_groups(Mesh& mesh);
 
 /// Load a model through its sidecar (path ending .yaml/.yml) or a model file with a sidecar
 /// beside it. Throws io::ConfigError for a bad sidecar, std::runtime_error for a file assimp

@@ -1,0 +1,29 @@
+#pragma once
+// Frames through a real lens arrive distorted; the renderer draws the ideal pinhole. An
+// Undistorter remaps each frame into the pinhole image of the same intrinsics (the calibrated
+// lens model of render::CameraIntrinsics: radtan or equidistant), with maps built once: no
+// allocation per frame after the first.
+#include <prenav/render/camera.hpp>
+
+#include <opencv2/core.hpp>
+
+namespace prenav::vision {
+
+class Undistorter {
+ public:
+  /// Maps for `camera` (none needed, and none built, for a camera without distortion).
+  explicit Undistorter(const render::CameraIntrinsics& camera);
+  /// The undistorted frame: `frame` itself without distortion, else a view of this object's
+  /// buffer (valid until the next call). Pixels the lens did not see replicate the border.
+  const cv::Mat& apply(const cv::Mat& frame);
+  bool active() const { return !map1_.empty(); }
+
+ private:
+  cv::Mat map1_, map2_, out_, passthrough_;
+};
+
+/// Where the lens puts the pinhole image's pixels: for each pixel of the pinhole image of
+/// `camera`, its position in the distorted frame (what Undistorter samples), CV_32FC2.
+cv::Mat distorted_positions(const render::CameraIntrinsics& camera);
+
+}  // namespace prenav::vision
