@@ -92,11 +92,27 @@ void print_summary(const json& s) {
   fmt::print("  position error RMS (W, m)   {}\n", v3(s["position_error_m"]["rms"]));
   fmt::print("  max |ensemble mean| (m)     {}\n", v3(s["position_error_m"]["max_abs_mean"]));
   fmt::print("  attitude RMS (deg)          {}\n", v3(s["attitude_error_deg"]["rms"]));
+  if (s["position_error_m"]["rms_steady"][0].is_number()) {
+    fmt::print("  from {:.0f} s on: position RMS {} m, attitude RMS {} deg\n",
+               s["position_error_m"]["steady_from_s"].get<double>(),
+               v3(s["position_error_m"]["rms_steady"]), v3(s["attitude_error_deg"]["rms_steady"]));
+  }
   const json& n = s["nees"];
   if (n["mean"].is_number()) {
-    fmt::print("  NEES mean {:.2f} (95% bounds {:.2f} .. {:.2f}), inside at {:.0f}% of epochs\n",
-               n["mean"].get<double>(), n["lower"].get<double>(), n["upper"].get<double>(),
-               100.0 * n["fraction_inside"].get<double>());
+    fmt::print(
+        "  NEES mean {:.2f} (95% bounds of the ensemble mean {:.2f} .. {:.2f}), inside at {:.0f}% "
+        "of epochs\n",
+        n["mean"].get<double>(), n["mean_lower"].get<double>(), n["mean_upper"].get<double>(),
+        100.0 * n["fraction_inside"].get<double>());
+  }
+  const json& nis = s["nis"];
+  if (nis["mean"].is_number()) {
+    fmt::print(
+        "  NIS mean {:.2f} of {} updates (95% bounds of the mean {:.2f} .. {:.2f}; of one "
+        "sample {:.2f} .. {:.2f}, inside {:.0f}%)\n",
+        nis["mean"].get<double>(), nis["count"].get<int>(), nis["mean_lower"].get<double>(),
+        nis["mean_upper"].get<double>(), nis["sample_lower"].get<double>(),
+        nis["sample_upper"].get<double>(), 100.0 * nis["fraction_inside"].get<double>());
   }
   const json& l = s["update_latency_ms"];
   if (l["median"].is_number()) {
@@ -117,6 +133,11 @@ void print_summary(const json& s) {
       fmt::print("  corrupted frames {}, accepted {} ({:.1f}% rejected)\n",
                  i["corrupted_frames"].get<int>(), i["corrupted_accepted"].get<int>(),
                  100.0 * i["corrupted_rejected_fraction"].get<double>());
+    }
+    if (i.contains("overconfident_max_s") && i["overconfident_max_s"].is_number()) {
+      fmt::print(
+          "  beyond 3 sigma while vision reported good: longest {:.0f} s, {} run(s) over 5 s\n",
+          i["overconfident_max_s"].get<double>(), i["overconfident_runs"].get<int>());
     }
     if (i["image_dropout_recovery_s"].is_number()) {
       fmt::print("  back inside 1 sigma {:.1f} s after the image dropout\n",

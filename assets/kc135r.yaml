@@ -9,6 +9,10 @@ origin_file: [0.0, 0.0, 0.0]
 reference_point: fuselage nose tip on the centreline
 # every part closed and wound counter-clockwise seen from outside
 closed_outward: true
+# the wings' 1-g in-flight bend at the tips (the file holds the jig shape)
+wing_tip_deflection_m: 0.8
+# parts that move on the real tanker: the image update leaves them out of its fit
+articulated: [boom, ruddevator]
 temperature:
   default: 0.5
   materials:

@@ -333,6 +333,10 @@ def write(out_dir):
         f.write("reference_point: fuselage nose tip on the centreline\n")
         f.write("# every part closed and wound counter-clockwise seen from outside\n")
         f.write("closed_outward: true\n")
+        f.write("# the wings' 1-g in-flight bend at the tips (the file holds the jig shape)\n")
+        f.write("wing_tip_deflection_m: 0.8\n")
+        f.write("# parts that move on the real tanker: the image update leaves them out of its fit\n")
+        f.write("articulated: [boom, ruddevator]\n")
         f.write("temperature:\n  default: 0.5\n  materials:\n")
         for name, (_, temp) in MATERIALS.items():
             f.write(f"    {name}: {temp:.2f}\n")

@@ -4,7 +4,8 @@
 # forward-most vertex is the nose tip (x = -20.7 in the file). The materials carry no meaning,
 # so every vertex gets one temperature.
 model: ../../../shared/models/flightgear-kc135/KC135.ac
-metres_per_unit: 1.0
+# scaled to the real KC-135R span, 39.88 m (the file's is 42.0 m)
+metres_per_unit: 0.94952
 # lead axis = signed file axis: x_L = -X (forward), y_L = -Z (right), z_L = -Y (down)
 axes_L: "-x -z -y"
 origin_rule: forward_most_vertex

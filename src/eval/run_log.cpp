@@ -65,14 +65,34 @@ const char* const kColumns[] = {"t_s",
                                 "nees",
                                 "nis",
                                 "latency_ms",
+                                "vision_ok",
+                                "meas_err_x_m",
+                                "meas_err_y_m",
+                                "meas_err_z_m",
+                                "meas_err_rx_deg",
+                                "meas_err_ry_deg",
+                                "meas_err_rz_deg",
+                                "meas_sigma_R_x_m",
+                                "meas_sigma_R_y_m",
+                                "meas_sigma_R_z_m",
+                                "meas_sigma_R_rx_deg",
+                                "meas_sigma_R_ry_deg",
+                                "meas_sigma_R_rz_deg",
+                                "meas_sigma_x_m",
+                                "meas_sigma_y_m",
+                                "meas_sigma_z_m",
+                                "meas_sigma_rx_deg",
+                                "meas_sigma_ry_deg",
+                                "meas_sigma_rz_deg",
                                 "status",
                                 "fault"};
-constexpr int kNumberColumns = 34;
+constexpr int kNumberColumns = 53;
 constexpr int kColumnCount = kNumberColumns + 2;
+constexpr int kMeasColumns = 19;  // vision_ok and meas_: absent from the first layout's files
 
 // Every number of a row, in column order.
 template <typename Sample, typename F>
-void visit_numbers(Sample& s, F&& f) {
+void visit_numbers(Sample& s, F&& f, bool with_meas = true) {
   f(s.t_s);
   for (auto* v :
        {&s.truth_p_W_m, &s.est_p_W_m, &s.truth_rpy_deg, &s.est_rpy_deg, &s.err_p_W_m,
@@ -82,12 +102,20 @@ void visit_numbers(Sample& s, F&& f) {
   f(s.nees);
   f(s.nis);
   f(s.latency_ms);
+  if (!with_meas) return;
+  f(s.vision_ok);
+  for (auto* v : {&s.meas_err, &s.meas_sigma_R, &s.meas_sigma_total}) {
+    for (int k = 0; k < 6; ++k) f((*v)(k));
+  }
 }
 
-std::string header() {
+// The header, or that of the first layout (without the meas_ columns).
+std::string header(bool with_meas = true) {
   std::string h;
   for (int c = 0; c < kColumnCount; ++c) {
-    if (c > 0) h += ',';
+    const bool meas = c >= kNumberColumns - kMeasColumns && c < kNumberColumns;
+    if (meas && !with_meas) continue;
+    if (!h.empty()) h += ',';
     h += kColumns[c];
   }
   return h;
@@ -126,6 +154,28 @@ RunSample make_row(const filter::RelativeNavSolution& est, const filter::Relativ
   return row;
 }
 
+void set_measurement(RunSample& row, const geo::RelativePoseMeasurement& z,
+                     const geo::RelativePose& truth, const filter::MatC& P_cc) {
+  const geo::Vec6 d = z.pose.boxminus(truth);
+  const geo::Mat6 total = z.R + z.B * P_cc * z.B.transpose();
+  row.meas_err << d.head<3>(), d.tail<3>() * geo::kRadToDeg;
+  row.meas_sigma_R = z.R.diagonal().cwiseSqrt();
+  row.meas_sigma_total = total.diagonal().cwiseSqrt();
+  row.meas_sigma_R.tail<3>() *= geo::kRadToDeg;
+  row.meas_sigma_total.tail<3>() *= geo::kRadToDeg;
+}
+
+void keep_frame_fields(RunSample& to, const RunSample& from) {
+  to.status = from.status;
+  to.fault = from.fault;
+  to.nis = from.nis;
+  to.latency_ms = from.latency_ms;
+  to.vision_ok = from.vision_ok;
+  to.meas_err = from.meas_err;
+  to.meas_sigma_R = from.meas_sigma_R;
+  to.meas_sigma_total = from.meas_sigma_total;
+}
+
 std::string run_file_name(int run_index) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "run_%04d.csv", run_index);
@@ -160,6 +210,8 @@ RunResult read_run_csv(const std::string& path) {
     throw std::runtime_error(path + ":" + std::to_string(line_no) + ": " + why);
   };
   const std::string expected = header();
+  const std::string expected_v1 = header(false);
+  bool with_meas = true;
   while (std::getline(f, line)) {
     ++line_no;
     if (line.empty()) continue;
@@ -175,21 +227,28 @@ RunResult read_run_csv(const std::string& path) {
       continue;
     }
     if (!have_header) {
-      if (line != expected) fail("unexpected header (not a prenav_sim run file?)");
+      if (line == expected_v1) {
+        with_meas = false;
+      } else if (line != expected) {
+        fail("unexpected header (not a prenav_sim run file?)");
+      }
       have_header = true;
       continue;
     }
     RunSample s;
     const char* p = line.c_str();
     int column = 0;
-    visit_numbers(s, [&](double& x) {
-      char* end = nullptr;
-      errno = 0;
-      x = std::strtod(p, &end);
-      ++column;
-      if (end == p || *end != ',') fail("malformed number in column " + std::to_string(column));
-      p = end + 1;
-    });
+    visit_numbers(
+        s,
+        [&](double& x) {
+          char* end = nullptr;
+          errno = 0;
+          x = std::strtod(p, &end);
+          ++column;
+          if (end == p || *end != ',') fail("malformed number in column " + std::to_string(column));
+          p = end + 1;
+        },
+        with_meas);
     const char* comma = std::strchr(p, ',');
     if (comma == nullptr) fail("missing fault column");
     const std::string status(p, comma);

@@ -30,6 +30,7 @@ double quantile_sorted(const std::vector<double>& v, double q) {
 // Divergence: an error component beyond kDivergeSigmas filter sigmas for more than
 // kDivergeSeconds (issue 8.3).
 constexpr double kDivergeSigmas = 3.0;
+constexpr double kSteadyFromS = 10.0;  // summary rms_steady: epochs from this time on
 constexpr double kDivergeSeconds = 5.0;
 
 bool beyond(const RunSample& s, double n_sigma) {
@@ -48,9 +49,15 @@ json integrity_block(const EnsembleInfo& info, const std::vector<RunResult>& run
   std::map<std::string, std::array<int, 2>> by_fault;  // fault -> {frames, accepted}
   int corrupted_frames = 0, corrupted_accepted = 0;
   json divergent = json::array();
+  // Confidently wrong: an error beyond 3 sigmas while the health reports vision good, the
+  // longest such stretch of any run (the gross-mismatch target of issue 12: <= 5 s).
+  double overconfident_max_s = 0.0;
+  int overconfident_runs = 0;
+  bool have_vision = false;
   for (const RunResult& r : runs) {
     double streak_start = kNaN;
     bool diverged = false;
+    double oc_start = kNaN, oc_max = 0.0;
     for (const RunSample& s : r.samples) {
       const bool ok = s.status == nav::FrameOutcome::kAccepted;
       switch (nav::outcome_class(s.status)) {
@@ -90,8 +97,17 @@ json integrity_block(const EnsembleInfo& info, const std::vector<RunResult>& run
       } else {
         streak_start = kNaN;
       }
+      if (!std::isnan(s.vision_ok)) have_vision = true;
+      if (s.vision_ok == 1.0 && beyond(s, kDivergeSigmas)) {
+        if (std::isnan(oc_start)) oc_start = s.t_s;
+        oc_max = std::max(oc_max, s.t_s - oc_start);
+      } else {
+        oc_start = kNaN;
+      }
     }
     if (diverged) divergent.push_back(r.run_index);
+    overconfident_max_s = std::max(overconfident_max_s, oc_max);
+    if (oc_max > kDivergeSeconds) ++overconfident_runs;
   }
   json faults = json::object();
   for (const auto& [name, f] : by_fault) faults[name] = {{"frames", f[0]}, {"accepted", f[1]}};
@@ -145,7 +161,11 @@ json integrity_block(const EnsembleInfo& info, const std::vector<RunResult>& run
            : kNaN},
       {"divergence_rule", "an error component beyond 3 filter sigmas for more than 5 s"},
       {"divergent_runs", divergent.size()},
-      {"divergent_run_indices", divergent}};
+      {"divergent_run_indices", divergent},
+      {"overconfident_rule",
+       "an error component beyond 3 filter sigmas while the health reports vision good"},
+      {"overconfident_max_s", have_vision ? json(overconfident_max_s) : json(nullptr)},
+      {"overconfident_runs", have_vision ? json(overconfident_runs) : json(nullptr)}};
   j["image_dropout_end_s"] =
       std::isnan(info.image_dropout_end_s) ? json(nullptr) : json(info.image_dropout_end_s);
   j["image_dropout_recovery_s"] = recovery;
@@ -171,6 +191,10 @@ json summarize(const EnsembleInfo& info, std::vector<RunResult> runs, double wal
   const auto N = static_cast<double>(runs.size());
 
   double sq_err[3] = {0, 0, 0}, sq_sigma[3] = {0, 0, 0}, sq_att[3] = {0, 0, 0};
+  // The same RMS from kSteadyFromS on: what the estimate holds once it has acquired (a run
+  // that starts from a draw of P0 spends its first seconds converging from metres).
+  double sq_err_st[3] = {0, 0, 0}, sq_att_st[3] = {0, 0, 0};
+  double count_st = 0.0;
   double max_abs_mean[3] = {0, 0, 0}, max_std[3] = {0, 0, 0}, max_abs_mean_att[3] = {0, 0, 0};
   std::vector<double> nees_bar(K, 0.0);
   std::vector<std::array<double, 3>> rms_err_k(K), rms_sigma_k(K);
@@ -184,6 +208,11 @@ json summarize(const EnsembleInfo& info, std::vector<RunResult> runs, double wal
         sq += s.err_p_W_m(a) * s.err_p_W_m(a);
         sq_s += s.sigma_p_W_m(a) * s.sigma_p_W_m(a);
         sq_att[a] += s.res_rpy_deg(a) * s.res_rpy_deg(a);
+        if (s.t_s - r.samples.front().t_s >= kSteadyFromS - 1e-9) {
+          sq_err_st[a] += s.err_p_W_m(a) * s.err_p_W_m(a);
+          sq_att_st[a] += s.res_rpy_deg(a) * s.res_rpy_deg(a);
+          if (a == 0) count_st += 1.0;
+        }
       }
       const double mean = sum / N;
       double dev = 0;
@@ -201,8 +230,10 @@ json summarize(const EnsembleInfo& info, std::vector<RunResult> runs, double wal
     nees_bar[k] /= N;
   }
   const double count = N * static_cast<double>(K);
-  double rms[3], sigma_rms[3], att_rms[3];
+  double rms[3], sigma_rms[3], att_rms[3], rms_st[3], att_rms_st[3];
   for (int a = 0; a < 3; ++a) {
+    rms_st[a] = count_st > 0 ? std::sqrt(sq_err_st[a] / count_st) : kNaN;
+    att_rms_st[a] = count_st > 0 ? std::sqrt(sq_att_st[a] / count_st) : kNaN;
     rms[a] = std::sqrt(sq_err[a] / count);
     sigma_rms[a] = std::sqrt(sq_sigma[a] / count);
     att_rms[a] = std::sqrt(sq_att[a] / count);
@@ -280,21 +311,39 @@ json summarize(const EnsembleInfo& info, std::vector<RunResult> runs, double wal
                            {"rms", vec3(rms)},
                            {"max_abs_mean", vec3(max_abs_mean)},
                            {"max_sigma", vec3(max_std)},
+                           {"rms_steady", vec3(rms_st)},
+                           {"steady_from_s", kSteadyFromS},
                            {"filter_sigma_rms", vec3(sigma_rms)}};
   j["attitude_error_deg"] = {
       {"what", "roll/pitch/yaw of C_L_W (lead relative to wing body), estimate minus truth"},
       {"rms", vec3(att_rms)},
+      {"rms_steady", vec3(att_rms_st)},
       {"max_abs_mean", vec3(max_abs_mean_att)}};
+  // Bounds of both kinds: of one sample (chi2(6)) and of the mean. The NEES mean is the time
+  // average of the per-epoch ensemble means, each inside chi2(6N)/N when consistent (the
+  // time average of correlated epochs has no tighter bound we can state: these are its
+  // conservative bounds); lower/upper keep that per-epoch meaning. The NIS of a consistent
+  // filter is white, so the mean of its count samples lies within chi2(6 count)/count.
+  const double nis_mean_lo = nis_n ? chi2_quantile(0.025, dof * nis_n) / nis_n : kNaN;
+  const double nis_mean_hi = nis_n ? chi2_quantile(0.975, dof * nis_n) / nis_n : kNaN;
   j["nees"] = {{"dof", 6},
                {"mean", nees_n ? nees_sum / nees_n : kNaN},
                {"lower", lower},
                {"upper", upper},
+               {"mean_lower", lower},
+               {"mean_upper", upper},
+               {"sample_lower", nis_lo},
+               {"sample_upper", nis_hi},
                {"fraction_inside", nees_n ? static_cast<double>(inside) / nees_n : kNaN}};
   j["nis"] = {{"dof", 6},
               {"count", nis_n},
               {"mean", nis_n ? nis_sum / nis_n : kNaN},
               {"lower", nis_lo},
               {"upper", nis_hi},
+              {"mean_lower", nis_mean_lo},
+              {"mean_upper", nis_mean_hi},
+              {"sample_lower", nis_lo},
+              {"sample_upper", nis_hi},
               {"fraction_inside", nis_n ? static_cast<double>(nis_inside) / nis_n : kNaN}};
   json by_status = json::object();
   for (const auto& [name, c] : status_count) by_status[name] = c;

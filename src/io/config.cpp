@@ -318,6 +318,18 @@ Eigen::VectorXd ConfigNode::get_vector(const std::string& key, int n) const {
 
 Eigen::Vector3d ConfigNode::get_vec3(const std::string& key) const { return get_vector(key, 3); }
 
+std::vector<std::string> ConfigNode::get_string_list(const std::string& key) const {
+  const YAML::Node v = value(key);
+  if (!v.IsSequence()) fail(key, "expected a sequence of words ([a, b])");
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (!v[i].IsScalar()) fail(key, fmt::format("element {} is not a word", i));
+    out.push_back(v[i].Scalar());
+    if (out.back().empty()) fail(key, fmt::format("element {} is empty", i));
+  }
+  return out;
+}
+
 Eigen::VectorXd ConfigNode::get_vector_or(const std::string& key, int n,
                                           const Eigen::VectorXd& fallback) const {
   used_->insert(key);

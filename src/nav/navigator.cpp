@@ -28,10 +28,17 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // A frame is applied after the last IMU sample at or before its capture time, to within this.
 constexpr double kTimeTolerance_s = 1e-9;
 
+// The renderer configuration with the geometry outputs the search needs.
+render::RendererConfig renderer_for(const ImageConfig& c) {
+  render::RendererConfig r = c.renderer;
+  r.geometry_outputs = r.geometry_outputs || c.update.needs_geometry();
+  return r;
+}
+
 class ImageMeasurer final : public FrameMeasurer {
  public:
   ImageMeasurer(const ImageConfig& c, const render::Mesh& mesh)
-      : pyramid_(c.renderer, mesh, c.update.required_downscales()),
+      : pyramid_(renderer_for(c), mesh, c.update.required_downscales()),
         updater_(c.update, pyramid_.levels()),
         undistort_(c.renderer.camera) {}
   update::UpdateResult measure(const geo::RelativePose& predicted, const geo::Mat6& prior,

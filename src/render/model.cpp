@@ -162,6 +162,12 @@ Mesh load_model(const std::string& sidecar_yaml_or_model_path) {
       has_rule && node.get_choice("origin_rule", {"forward_most_vertex"}) == "forward_most_vertex";
   node.get_string_or("reference_point", "");
   const bool closed_outward = node.get_bool_or("closed_outward", false);
+  const double wing_bend_m = node.get_in_range_or("wing_tip_deflection_m", -10.0, 10.0, 0.0);
+  std::vector<std::string> articulated;
+  if (node.has("articulated")) {
+    for (const std::string& a : node.get_string_list("articulated"))
+      articulated.push_back(lower(a));
+  }
 
   float default_temperature = 0.5f;
   std::vector<std::pair<std::string, float>> materials;
@@ -239,6 +245,17 @@ Mesh load_model(const std::string& sidecar_yaml_or_model_path) {
     }
   }
   assign_temperature_groups(mesh);
+  if (wing_bend_m != 0.0) bend_wings(mesh, wing_bend_m);
+  for (const MeshPart& part : mesh.parts) {
+    const std::string n = lower(part.name + " " + part.material);
+    const bool moves =
+        std::any_of(articulated.begin(), articulated.end(),
+                    [&](const std::string& a) { return n.find(a) != std::string::npos; });
+    if (!moves) continue;
+    for (std::uint32_t i = part.first_index; i < part.first_index + part.index_count; ++i) {
+      mesh.group[mesh.indices[i]] = kArticulatedGroup;
+    }
+  }
   return mesh;
 }
 
@@ -246,6 +263,41 @@ void assign_temperature_groups(Mesh& mesh) {
   mesh.group.resize(mesh.temperature.size());
   for (std::size_t i = 0; i < mesh.temperature.size(); ++i) {
     mesh.group[i] = temperature_group(mesh.temperature[i]);
+  }
+}
+
+std::vector<float> wing_span_weights(const Mesh& mesh) {
+  std::vector<bool> wing(mesh.positions_L.size(), false);
+  for (const MeshPart& p : mesh.parts) {
+    const std::string n = lower(p.name + " " + p.material);
+    bool is_wing = false;
+    for (const char* w : {"wing", "nacelle", "pylon", "inlet", "exhaust", "engine"}) {
+      is_wing = is_wing || n.find(w) != std::string::npos;
+    }
+    if (!is_wing) continue;
+    for (std::uint32_t i = p.first_index; i < p.first_index + p.index_count; ++i) {
+      wing[mesh.indices[i]] = true;
+    }
+  }
+  float tip = 0.0f;
+  for (std::size_t v = 0; v < wing.size(); ++v) {
+    if (wing[v]) tip = std::max(tip, std::abs(mesh.positions_L[v].y()));
+  }
+  constexpr float kRoot = 2.0f;
+  std::vector<float> w(wing.size(), 0.0f);
+  if (tip > kRoot) {
+    for (std::size_t v = 0; v < wing.size(); ++v) {
+      const float y = std::abs(mesh.positions_L[v].y());
+      if (wing[v] && y > kRoot) w[v] = std::pow((y - kRoot) / (tip - kRoot), 2.0f);
+    }
+  }
+  return w;
+}
+
+void bend_wings(Mesh& mesh, double tip_deflection_m) {
+  const std::vector<float> w = wing_span_weights(mesh);
+  for (std::size_t v = 0; v < w.size(); ++v) {
+    mesh.positions_L[v].z() -= static_cast<float>(tip_deflection_m) * w[v];  // z down: tips up
   }
 }
 

@@ -126,10 +126,17 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
 
   // Each frame's row: the frame reports (and revisions) land there.
   std::vector<std::size_t> frame_row;
+  // The truth pose in the camera of each row (where the dataset has ground truth): what the
+  // image update should have measured.
+  std::vector<std::optional<geo::RelativePose>> row_truth_pose;
+  const filter::MatC consider_P = c.navigator.filter.consider.covariance();
   nav.set_frame_callback([&](const nav::FrameReport& r) {
     const auto id = static_cast<std::size_t>(r.frame_id);
     if (id >= frame_row.size()) return;
     eval::RunSample& row = out.run.samples[frame_row[id]];
+    if (r.measured && row_truth_pose[frame_row[id]]) {
+      eval::set_measurement(row, r.measurement, *row_truth_pose[frame_row[id]], consider_P);
+    }
     row.status = r.outcome;
     row.nis = r.outcome == nav::FrameOutcome::kAccepted ? r.nis : kNaN;
     if (r.revised) return;
@@ -154,9 +161,7 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
     if (k >= out.run.samples.size()) return;
     eval::RunSample& row = out.run.samples[k];
     eval::RunSample fresh = eval::make_row(s.relative, row_truth[k] ? &*row_truth[k] : nullptr);
-    fresh.status = row.status;
-    fresh.nis = row.nis;
-    fresh.latency_ms = row.latency_ms;
+    eval::keep_frame_fields(fresh, row);
     row = fresh;
     out.estimates[k] = s.relative;
   });
@@ -181,6 +186,13 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
     out.run.samples.emplace_back();
     out.estimates.emplace_back();
     row_truth.push_back(tru);
+    if (truth != nullptr) {
+      const filter::NominalState xt = filter::nominal_from(truth->wing.nav, truth->lead.nav);
+      row_truth_pose.emplace_back(
+          filter::relative_pose(xt.wing, xt.lead, c.navigator.filter.camera));
+    } else {
+      row_truth_pose.emplace_back();
+    }
     eval::RunSample& placeholder = out.run.samples.back();
     placeholder.nis = kNaN;
     placeholder.latency_ms = kNaN;
@@ -193,6 +205,7 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
           out.run.samples.pop_back();
           out.estimates.pop_back();
           row_truth.pop_back();
+          row_truth_pose.pop_back();
           throw io::DatasetError(issue);
         }
         out.skipped.push_back(issue);
@@ -211,9 +224,8 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
         nav.solution(nav::CovarianceAt::kNow, static_cast<std::int64_t>(row_index));
     eval::RunSample& slot = out.run.samples[row_index];
     eval::RunSample row = eval::make_row(est.relative, tru ? &*tru : nullptr);
-    row.status = slot.status;
-    row.nis = slot.nis;
-    row.latency_ms = slot.latency_ms;
+    eval::keep_frame_fields(row, slot);
+    row.vision_ok = nav.health().vision_ok ? 1.0 : 0.0;
     slot = row;
     out.estimates[row_index] = est.relative;
     out.row_t_ns.push_back(t_ns);

@@ -1,6 +1,8 @@
 #include <prenav/dynamics/formation.hpp>
 #include <prenav/dynamics/level_flight.hpp>
+#include <prenav/dynamics/perturbed_flight.hpp>
 #include <prenav/filter/state.hpp>
+#include <prenav/geo/earth.hpp>
 #include <prenav/geo/units.hpp>
 #include <prenav/ins/imu_simulator.hpp>
 #include <prenav/io/dataset.hpp>
@@ -9,6 +11,7 @@
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/render/model.hpp>
 #include <prenav/sim/monte_carlo.hpp>
+#include <prenav/sim/truth_frames.hpp>
 
 #include <Eigen/Cholesky>
 #include <opencv2/imgproc.hpp>
@@ -20,6 +23,7 @@
 #include <exception>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <thread>
@@ -46,7 +50,8 @@ enum Stream : std::uint64_t {
   kImuStream = 1,
   kInitialStream = 2,
   kSensorStream = 3,
-  kFaultStream = 4
+  kFaultStream = 4,
+  kTruthStream = 5  // truth motion, airframe, sensor and camera (sim/truth_frames.hpp)
 };
 std::uint64_t stream_seed(std::uint64_t run_seed, Stream s) {
   return splitmix64(run_seed ^ (s << 56));
@@ -91,14 +96,39 @@ struct Epoch {
 
 class TruthTables {
  public:
-  explicit TruthTables(const Scenario& s) {
-    auto lead = std::make_shared<dynamics::LevelFlight>(s.trajectory);
-    const dynamics::Formation wing(lead, s.formation.geometry, s.formation.schedule);
+  /// The scenario's truth; with `motion` (a run's truth stream) the tanker and the receiver
+  /// move as the truth block says (dynamics/perturbed_flight.hpp), drawn from it.
+  explicit TruthTables(const Scenario& s, std::mt19937_64* motion = nullptr) {
+    auto base = std::make_shared<dynamics::LevelFlight>(s.trajectory);
+    const TruthMotionConfig& m = s.image.truth.motion;
+    if (motion != nullptr && m.lead) {
+      dynamics::LeadMotionConfig lc;
+      const filter::LeadModelConfig& f = s.filter.lead;  // the statistics the filter assumes
+      lc.sigma_vx_m_per_s = f.sigma_vx_m_per_s;
+      lc.tau_vx_s = f.tau_vx_s;
+      lc.psd_vy_m2_per_s3 = f.psd_vy_m2_per_s3;
+      lc.psd_vz_m2_per_s3 = f.psd_vz_m2_per_s3;
+      lc.sigma_roll_rad = f.sigma_roll_rad;
+      lc.tau_roll_s = f.tau_roll_s;
+      lc.sigma_pitch_rad = f.sigma_pitch_rad;
+      lc.tau_pitch_s = f.tau_pitch_s;
+      lc.g_m_per_s2 = f.g_m_per_s2;
+      lc.span_s = 2.0 * s.duration_s;
+      lead = std::make_shared<dynamics::PerturbedFlight>(base, lc, *motion);
+    } else {
+      lead = base;
+    }
+    std::shared_ptr<const dynamics::Wander> wander;
+    if (motion != nullptr && m.receiver.any()) {
+      wander = std::make_shared<dynamics::Wander>(m.receiver, *motion, s.trajectory.t0_s);
+    }
+    wing = std::make_shared<dynamics::Formation>(lead, s.formation.geometry, s.formation.schedule,
+                                                 wander);
     dt_s = s.filter.imu.sample_interval_s;
     t0_s = s.trajectory.t0_s;
     const long steps = static_cast<long>(std::floor(s.duration_s / dt_s + 1e-9));
     ideal.reserve(static_cast<std::size_t>(steps));
-    for (long i = 1; i <= steps; ++i) ideal.push_back(dynamics::ideal_imu(wing, t(i), dt_s));
+    for (long i = 1; i <= steps; ++i) ideal.push_back(dynamics::ideal_imu(*wing, t(i), dt_s));
 
     // Epochs: the union of the log and sensor grids, t0 included.
     std::vector<char> is_log(static_cast<std::size_t>(steps + 1), 0);
@@ -119,16 +149,20 @@ class TruthTables {
       const auto u = static_cast<std::size_t>(i);
       if (!is_log[u] && !is_sensor[u]) continue;
       epochs.push_back(Epoch{i, is_sensor[u] != 0});
-      const filter::NominalState x =
-          filter::nominal_from(wing.at(t(i)).nav_state(), lead->at(t(i)).nav_state());
+      const filter::NominalState x = at(t(i));
       nominal.push_back(x);
       solution.push_back(filter::relative_solution(x));
       pose.push_back(filter::relative_pose(x.wing, x.lead, s.filter.camera));
     }
-    initial = filter::nominal_from(wing.at(t0_s).nav_state(), lead->at(t0_s).nav_state());
+    initial = at(t0_s);
+  }
+  filter::NominalState at(double t_s) const {
+    return filter::nominal_from(wing->at(t_s).nav_state(), lead->at(t_s).nav_state());
   }
   double t(long step) const { return t0_s + static_cast<double>(step) * dt_s; }
 
+  std::shared_ptr<const dynamics::RigidTrajectory> lead;
+  std::shared_ptr<const dynamics::Formation> wing;
   double dt_s = 0.01;
   double t0_s = 0.0;
   std::vector<ins::ImuSample> ideal;  // ideal[i - 1] ends at step i
@@ -148,9 +182,15 @@ struct MonteCarlo::Meshes {
 
 class SensorRig {
  public:
-  SensorRig(const ImageSensorConfig& c, const render::Mesh& predicted, const render::Mesh& truth)
-      : measurer_(nav::make_image_measurer(navigator_image_config(c),
+  SensorRig(const Scenario& s, const render::Mesh& predicted, const render::Mesh& truth)
+      : measurer_(nav::make_image_measurer(navigator_image_config(s.image),
                                            std::make_shared<const render::Mesh>(predicted))) {
+    const ImageSensorConfig& c = s.image;
+    if (c.truth.enabled) {
+      truth_frames_ =
+          std::make_unique<TruthFrames>(c.truth, c.renderer, truth, s.formation.geometry);
+      return;
+    }
     render::RendererConfig tc = c.renderer;
     tc.downscale = 1;
     tc.max_tiles = 1;
@@ -160,10 +200,12 @@ class SensorRig {
     return truth_renderer_->render({pose}).tile(0).clone();
   }
   nav::FrameMeasurer* measurer() { return measurer_.get(); }
+  TruthFrames* truth_frames() { return truth_frames_.get(); }
 
  private:
   std::unique_ptr<nav::FrameMeasurer> measurer_;
   std::unique_ptr<render::BatchRenderer> truth_renderer_;
+  std::unique_ptr<TruthFrames> truth_frames_;
 };
 
 // ---- Monte Carlo ---------------------------------------------------------------------------
@@ -183,7 +225,7 @@ MonteCarlo::~MonteCarlo() = default;
 
 std::unique_ptr<SensorRig> MonteCarlo::make_rig() const {
   if (scenario_.sensor != SensorKind::kImage) return nullptr;
-  return std::make_unique<SensorRig>(scenario_.image, meshes_->predicted, meshes_->truth);
+  return std::make_unique<SensorRig>(scenario_, meshes_->predicted, meshes_->truth);
 }
 
 namespace {
@@ -206,10 +248,25 @@ RunResult MonteCarlo::run(int run_index, io::DatasetWriter& dataset) const {
 RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<bool>* interrupt,
                                io::DatasetWriter* dataset) const {
   const Scenario& s = scenario_;
-  const TruthTables& T = *truth_;
+  const filter::MatC consider_P = s.filter.consider.covariance();
   RunResult out;
   out.run_index = run_index;
   out.run_seed = run_seed(s.seed, run_index);
+  // The truth: the scenario's, or this run's own when the tanker and the receiver move.
+  std::mt19937_64 truth_rng(stream_seed(out.run_seed, kTruthStream));
+  std::unique_ptr<TruthTables> own_truth;
+  if (s.image.truth.enabled && s.image.truth.motion.any()) {
+    own_truth = std::make_unique<TruthTables>(s, &truth_rng);
+  }
+  const TruthTables& T = own_truth ? *own_truth : *truth_;
+  TruthFrames* truth_frames = rig != nullptr ? rig->truth_frames() : nullptr;
+  TrueCamera true_camera;
+  filter::CameraMount true_mount = s.filter.camera;
+  if (truth_frames != nullptr) {
+    true_camera = truth_frames->start_run(truth_rng, T.t0_s);
+    true_mount.C_W_c = true_camera.rotation * s.filter.camera.C_W_c;
+    true_mount.p_c_W_m = s.filter.camera.p_c_W_m + true_camera.lever_arm_error_W_m;
+  }
   // One distribution per stream: libstdc++'s caches a second draw, which must not cross streams.
   std::normal_distribution<double> normal(0.0, 1.0);
   std::normal_distribution<double> sensor_normal(0.0, 1.0);
@@ -219,7 +276,16 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
   filter::Vec24 dx0 = filter::Vec24::Zero();
   {
     std::mt19937_64 rng(stream_seed(out.run_seed, kInitialStream));
-    for (int k = 0; k < 3; ++k) {
+    if (s.initial_error.from_covariance) {
+      // Every error state from P0 but the biases, whose truth the IMU simulator draws (their
+      // estimates start at zero, consistently with P0's bias sigmas).
+      for (int i = 0; i < filter::kStateDim; ++i) {
+        const bool bias = i >= filter::ix::kAccBias && i < filter::ix::kPosL;
+        const double n = normal(rng);
+        if (!bias) dx0(i) = std::sqrt(P0(i, i)) * n;
+      }
+    }
+    for (int k = 0; k < 3 && !s.initial_error.from_covariance; ++k) {
       const double sp = s.initial_error.lead_position_ned_sigma_m(k);
       const double sa = s.initial_error.lead_rpy_sigma_rad(k);
       const double np = normal(rng);
@@ -284,6 +350,10 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
     FrameFault fault = FrameFault::kNone;
     double nis = kNaN;
     double latency_ms = kNaN;
+    // The measurement and the pose it should have found (the truth through the believed
+    // mount, with the frame's jitter): the search's own error.
+    std::optional<geo::RelativePoseMeasurement> measured;
+    geo::RelativePose meas_truth = T.pose[e];
     if (ep.sensor) {
       const double t_s = nav.filter().nominal().wing.t_s;
       fault = faults.any() ? draw_frame_fault(faults, t_s - T.t0_s, fault_rng) : FrameFault::kNone;
@@ -310,6 +380,7 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
         z.pose = truth_pose.boxplus(draw6(s.synthetic.sigma));
         z.R = s.synthetic.sigma.cwiseAbs2().asDiagonal();
         const nav::FrameReport r = nav.feed_pose(z);
+        if (r.measured) measured = r.measurement;
         status = r.outcome;
         if (status == FrameOutcome::kAccepted) nis = r.nis;
         latency_ms =
@@ -331,7 +402,18 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
           }
         }
         const bool redelivered = !frame.empty();
-        if (!redelivered) frame = rig->render_truth(truth_pose.boxplus(jitter));
+        if (!redelivered && truth_frames != nullptr) {
+          // The true camera's view, at its true capture time (stamped t_s).
+          const double t_cap = T.solution[pose_epoch].t_s + true_camera.time_offset_s;
+          const filter::NominalState x = T.at(t_cap);
+          const geo::RelativePose p = filter::relative_pose(x.wing, x.lead, true_mount);
+          const geo::Lla lla = geo::ecef_to_lla(x.wing.p_eb_e);
+          const geo::Mat3 C_W_n = geo::C_e_n(lla.lat_rad, lla.lon_rad) * x.wing.C_b_e;
+          const geo::Mat3 C_c_n = C_W_n * true_mount.C_W_c.transpose();
+          frame = truth_frames->frame(t_cap, p.boxplus(jitter), C_c_n);
+        } else if (!redelivered) {
+          frame = rig->render_truth(truth_pose.boxplus(jitter));
+        }
         if (!redelivered && ic.blur_sigma_px > 0.0) {
           cv::GaussianBlur(frame, frame, cv::Size(), ic.blur_sigma_px, ic.blur_sigma_px);
         }
@@ -352,6 +434,8 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
           while (delivered.front().first < t_s - keep_s) delivered.pop_front();
         }
         const nav::FrameReport r = nav.feed_frame(t_s, frame);
+        if (r.measured) measured = r.measurement;
+        meas_truth = T.pose[e].boxplus(jitter);
         status = r.outcome;
         if (status == FrameOutcome::kAccepted) nis = r.nis;
         latency_ms = r.latency_s * 1e3;
@@ -370,6 +454,8 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
     row.fault = fault;
     row.nis = nis;
     row.latency_ms = latency_ms;
+    row.vision_ok = nav.health().vision_ok ? 1.0 : 0.0;
+    if (measured) eval::set_measurement(row, *measured, meas_truth, consider_P);
     out.samples.push_back(row);
   }
   return out;

@@ -130,6 +130,7 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     s.initial_error.lead_rpy_sigma_rad =
         sigma3_or(ie, "lead_rpy_sigma_deg", geo::Vec3::Zero(), kDegToRad);
     s.initial_error.enlarge_covariance = ie.get_bool_or("enlarge_covariance", true);
+    s.initial_error.from_covariance = ie.get_bool_or("from_covariance", false);
     ie.finish();
   }
 
@@ -179,6 +180,11 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     }
     c.noise_sigma = img.get_in_range_or("noise_sigma", 0.0, 128.0, c.noise_sigma);
     c.blur_sigma_px = img.get_in_range_or("blur_sigma_px", 0.0, 50.0, c.blur_sigma_px);
+    if (img.has("truth")) {
+      c.truth = read_truth_config(img.child("truth"), dir.string());
+      if (c.truth.model_path.empty()) c.truth.model_path = c.truth_model_path;
+      c.truth_model_path = c.truth.model_path;
+    }
     img.finish();
   } else if (s.sensor == SensorKind::kImage) {
     sensor.fail("image", "type image needs an 'image' mapping");

@@ -129,8 +129,8 @@ bool wide_prior(const GaussNewtonConfig& gn, const Mat6& P_pivot) {
 }
 
 UpdateResult gauss_newton_acquire(const Context& ctx, const std::vector<PoseRenderer*>& levels,
-                                  UpdateResult r) {
-  UpdateResult res = gauss_newton_search(ctx, levels, std::move(r));
+                                  UpdateResult r, LevelSearch search) {
+  UpdateResult res = search(ctx, levels, std::move(r));
   // Acquisition from a wide prior: when the search from the prediction fails (a false basin:
   // the iteration cap, a poor correlation, the tanker walked out of view), start again from
   // the prior's +/- 1 sigma points along its two widest principal axes (the pre-alignment runs
@@ -150,8 +150,9 @@ UpdateResult gauss_newton_acquire(const Context& ctx, const std::vector<PoseRend
       const Vec6 d =
           sign * std::sqrt(std::max(0.0, eig.eigenvalues()(axis))) * eig.eigenvectors().col(axis);
       const RelativePose start = ctx.pivot.plus(ctx.prior, d);
-      const Context c2{ctx.cfg, start, ctx.pivot, ctx.P, ctx.L, ctx.frame_gray, ctx.t_s};
-      UpdateResult r2 = gauss_newton_search(c2, levels, UpdateResult{});
+      const Context c2{ctx.cfg, start,          ctx.pivot, ctx.P,
+                       ctx.L,   ctx.frame_gray, ctx.t_s,   ctx.direct_maps};
+      UpdateResult r2 = search(c2, levels, UpdateResult{});
       best.render_calls += r2.render_calls;
       best.tiles_rendered += r2.tiles_rendered;
       best.iterations += r2.iterations;

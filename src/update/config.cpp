@@ -112,6 +112,22 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
     gn.prealign_min_sigma_m = g.get_nonnegative_or("prealign_min_sigma_m", gn.prealign_min_sigma_m);
     g.finish();
   }
+  if (node.has("direct")) {
+    const io::ConfigNode d = node.child("direct");
+    DirectConfig& dc = c.direct;
+    dc.loss = d.get_enum_or("loss", kLossNames, dc.loss);
+    dc.huber_k = d.get_in_range_or("huber_k", 0.1, 100.0, dc.huber_k);
+    dc.tukey_c = d.get_in_range_or("tukey_c", 0.5, 100.0, dc.tukey_c);
+    dc.informative_gradient = d.get_nonnegative_or("informative_gradient", dc.informative_gradient);
+    dc.min_scale = d.get_positive_or("min_scale", dc.min_scale);
+    dc.min_residual_sigma = d.get_nonnegative_or("min_residual_sigma", dc.min_residual_sigma);
+    dc.group_gains = d.get_bool_or("group_gains", dc.group_gains);
+    dc.background_plane = d.get_bool_or("background_plane", dc.background_plane);
+    dc.min_group_px = d.get_int_in_range_or("min_group_px", 1, 1000000, dc.min_group_px);
+    dc.roi_margin_px = d.get_int_in_range_or("roi_margin_px", 0, 10000, dc.roi_margin_px);
+    dc.consider = d.get_bool_or("consider", dc.consider);
+    d.finish();
+  }
   if (node.has("sigma_point")) {
     const io::ConfigNode s = node.child("sigma_point");
     SigmaPointConfig& sp = c.sigma_point;
@@ -132,6 +148,7 @@ std::vector<int> UpdateConfig::required_downscales() const {
     case SearchKind::kThesis:
       return {thesis.downscale};
     case SearchKind::kGaussNewton:
+    case SearchKind::kDirect:
       return gauss_newton.downscales;
     case SearchKind::kSigmaPoint:
       return {sigma_point.downscale};

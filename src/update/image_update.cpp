@@ -1,5 +1,6 @@
 #include <prenav/update/image_update.hpp>
 #include <prenav/vision/occlusion.hpp>
+#include <prenav/vision/undistort.hpp>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -39,6 +40,32 @@ ImageUpdater::ImageUpdater(UpdateConfig config, std::vector<PoseRenderer*> rende
     }
   }
   for (int d : config_.required_downscales()) level(d);  // throws when missing
+  if (config_.search == SearchKind::kDirect) {
+    auto maps = std::make_shared<detail::DirectMaps>();
+    for (int d : config_.gauss_newton.downscales) {
+      PoseRenderer& r = level(d);
+      if (!r.has_geometry()) {
+        throw std::invalid_argument(
+            "ImageUpdater: the direct search needs renderers with geometry outputs "
+            "(RendererConfig::geometry_outputs, UpdateConfig::needs_geometry())");
+      }
+      const render::CameraIntrinsics cam = r.tile_camera();
+      cv::Mat disp;
+      if (cam.distorted()) {
+        disp = vision::distorted_positions(cam);
+        for (int y = 0; y < disp.rows; ++y) {
+          auto* row = disp.ptr<cv::Vec2f>(y);
+          for (int x = 0; x < disp.cols; ++x) {
+            row[x][0] -= static_cast<float>(x);
+            row[x][1] -= static_cast<float>(y);
+          }
+        }
+      }
+      maps->downscales.push_back(d);
+      maps->distortion_px.push_back(disp);
+    }
+    direct_maps_ = std::move(maps);
+  }
 }
 
 PoseRenderer& ImageUpdater::level(int downscale) const {
@@ -122,7 +149,7 @@ UpdateResult ImageUpdater::update(const geo::RelativePose& predicted, const geo:
                             std::to_string(stddev[0]) + " < min_frame_stddev " +
                             std::to_string(config_.min_frame_stddev) + "): no tanker in view"));
   }
-  const Context ctx{config_, predicted, pivot, P, llt.matrixL(), gray, t_s};
+  const Context ctx{config_, predicted, pivot, P, llt.matrixL(), gray, t_s, direct_maps_.get()};
   // Each search leaves its result, the finest renderer it used and that level's blur, for
   // the occlusion check below.
   UpdateResult res;
@@ -139,6 +166,13 @@ UpdateResult ImageUpdater::update(const geo::RelativePose& predicted, const geo:
       finest = levels.back();
       blur_sigma_px = config_.gauss_newton.blur_sigma_px.back();
       res = detail::gauss_newton_acquire(ctx, levels, std::move(r));
+      break;
+    }
+    case SearchKind::kDirect: {
+      // Its own occlusion check, on the fitted model (direct_search.cpp).
+      std::vector<PoseRenderer*> levels;
+      for (int d : config_.gauss_newton.downscales) levels.push_back(&level(d));
+      res = detail::gauss_newton_acquire(ctx, levels, std::move(r), &detail::direct_search);
       break;
     }
     case SearchKind::kSigmaPoint:

@@ -1,6 +1,8 @@
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/update/pose_renderer.hpp>
 
+#include <stdexcept>
+
 namespace prenav::update {
 
 BatchPoseRenderer::BatchPoseRenderer(render::BatchRenderer& renderer) : renderer_(renderer) {}
@@ -24,6 +26,17 @@ int BatchPoseRenderer::downscale() const { return renderer_.config().downscale; 
 
 render::CameraIntrinsics BatchPoseRenderer::tile_camera() const {
   return renderer_.config().tile_camera();
+}
+
+bool BatchPoseRenderer::has_geometry() const { return renderer_.config().geometry_outputs; }
+
+GeometryTile BatchPoseRenderer::render_geometry(const geo::RelativePose& pose) {
+  const render::Atlas& atlas = renderer_.render({pose});
+  return {atlas.tile(0), atlas.surface(0), atlas.groups(0)};
+}
+
+GeometryTile PoseRenderer::render_geometry(const geo::RelativePose& /*pose*/) {
+  throw std::logic_error("this renderer has no geometry outputs");
 }
 
 RendererPyramid::RendererPyramid(const render::RendererConfig& config, const render::Mesh& mesh,

@@ -83,6 +83,15 @@ UpdateResult empty_nominal(UpdateResult r, const std::vector<double>& scores, bo
 UpdateResult finish(UpdateResult r, const RelativePose& pose, const Mat6& R_pivot,
                     const Pivot& pivot, const UpdateConfig& cfg, double t_s);
 
+/// The direct search's lens maps, per renderer level (in the order of the levels): each
+/// pinhole pixel's displacement by the calibrated distortion, D(u) - u in that level's
+/// pixels (CV_32FC2; empty without distortion). An error of e times the distortion leaves
+/// the undistorted frame displaced by e (D(u) - u): the consider sensitivity to it.
+struct DirectMaps {
+  std::vector<int> downscales;
+  std::vector<cv::Mat> distortion_px;
+};
+
 /// What every search gets: the configuration, the prediction and its prior in the pivot
 /// coordinates, the frame.
 struct Context {
@@ -93,11 +102,14 @@ struct Context {
   Mat6 L;  // lower Cholesky factor of P (3.22)
   const cv::Mat& frame_gray;
   double t_s;
+  const DirectMaps* direct_maps = nullptr;
 };
 
 UpdateResult thesis_search(const Context& ctx, PoseRenderer& renderer, UpdateResult r);
 UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRenderer*>& levels,
                                  UpdateResult r);
+UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>& levels,
+                           UpdateResult r);
 UpdateResult sigma_point_search(const Context& ctx, PoseRenderer& renderer, UpdateResult r);
 /// The silhouette pre-alignment of an acquisition (GaussNewtonConfig::prealign_*).
 RelativePose moment_prealign(const Context& ctx, PoseRenderer& renderer, UpdateResult* r);
@@ -105,7 +117,13 @@ RelativePose moment_prealign(const Context& ctx, PoseRenderer& renderer, UpdateR
 bool wide_prior(const GaussNewtonConfig& gn, const Mat6& P_pivot);
 /// Gauss-Newton with the acquisition's multi-start: when the search from the prediction
 /// fails or correlates poorly, again from the prior's sigma points (acquisition.cpp).
+/// `search`: gauss_newton_search or direct_search.
+using LevelSearch = UpdateResult (*)(const Context&, const std::vector<PoseRenderer*>&,
+                                     UpdateResult);
 UpdateResult gauss_newton_acquire(const Context& ctx, const std::vector<PoseRenderer*>& levels,
-                                  UpdateResult r);
+                                  UpdateResult r, LevelSearch search = &gauss_newton_search);
+/// The first level a prior needs (GaussNewtonConfig::start_basin_fd_steps).
+std::size_t gauss_newton_start_level(const GaussNewtonConfig& gn, const Mat6& P_pivot,
+                                     const std::vector<PoseRenderer*>& levels);
 
 }  // namespace prenav::update::detail

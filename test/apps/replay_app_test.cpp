@@ -246,6 +246,9 @@ TEST(PrenavReplayApp, SimWriteDatasetThenReplayReproducesTheSimulatedRun) {
       // Measured wall times differ; the status of a frame is the same, the fault column is the
       // sim's alone.
       if (h == "latency_ms" || h == "fault") continue;
+      // The measurement's error: the sim's truth is the pose the frame was drawn at (with the
+      // scenario's jitter), the dataset's ground truth knows no jitter.
+      if (h.rfind("meas_err_", 0) == 0) continue;
       if (h == "status") {
         EXPECT_EQ(a.rows[k][c], b.rows[k][c]) << "row " << k;
         continue;

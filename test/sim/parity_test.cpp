@@ -1,8 +1,8 @@
 // The simulator on the navigator (issue 13) reproduces the simulator before it bit for bit:
 // test/data/golden/precontact_nav_run_0000.csv is run 0 of the shipped precontact_nav as
-// prenav_sim wrote it at commit afc93f4, before the navigator existed (its own loop of filter,
-// monitor, frame history and image update). Every number of every row must come out the same
-// but the measured latency.
+// prenav_sim wrote it at commit afc93f4 (that scenario and model sidecar are frozen beside it),
+// before the navigator existed (its own loop of filter, monitor, frame history and image update).
+// Every number of every row must come out the same but the measured latency.
 //
 // Bit for bit holds where the renderer (llvmpipe's JIT) and OpenCV's dispatched kernels give
 // the bits they gave on the machine the file was made on (an x86-64 with AVX-512). A
@@ -50,7 +50,7 @@ bool same_double(double a, double b) {
 
 TEST(SimParity, RunZeroOfPrecontactNavIsTheSimulatorsBeforeTheNavigatorBitForBit) {
   const Scenario s =
-      read_scenario(std::string(PRENAV_SOURCE_DIR) + "/config/scenarios/precontact_nav.yaml",
+      read_scenario(std::string(PRENAV_SOURCE_DIR) + "/test/data/golden/precontact_nav.yaml",
                     {std::string(PRENAV_SOURCE_DIR) + "/config"});
   const std::uint64_t fp = primitives_fingerprint(s);
   RecordProperty("primitives_fingerprint", std::to_string(fp));

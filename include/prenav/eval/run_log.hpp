@@ -13,6 +13,7 @@
 #include <prenav/nav/outcome.hpp>
 
 #include <cstdint>
+#include <limits>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -52,6 +53,16 @@ struct RunSample {
   double nees = 0.0;                          // 6-dof relative pose NEES err^T cov_W^-1 err
   double nis = 0.0;                           // NaN: no update applied at this epoch
   double latency_ms = 0.0;                    // NaN: no update attempted at this epoch
+  // The navigator's health at this epoch: vision reported good (Health::vision_ok); NaN
+  // where not known (a run file of the first layout).
+  double vision_ok = std::numeric_limits<double>::quiet_NaN();
+  // The image update's own measurement at this epoch (NaN when none was made), apart from
+  // the filter: its error against the true relative pose, geo::RelativePose's perturbation
+  // [ds_c (m); dphi_c (deg)] in camera axes; the sigmas of its R alone, and of R plus the
+  // consider parameters' share B P_cc B^T (what the filter takes its error to be).
+  geo::Vec6 meas_err = geo::Vec6::Constant(std::numeric_limits<double>::quiet_NaN());
+  geo::Vec6 meas_sigma_R = geo::Vec6::Constant(std::numeric_limits<double>::quiet_NaN());
+  geo::Vec6 meas_sigma_total = geo::Vec6::Constant(std::numeric_limits<double>::quiet_NaN());
   nav::FrameOutcome status = nav::FrameOutcome::kNone;
   FrameFault fault = FrameFault::kNone;
 };
@@ -67,11 +78,20 @@ struct RunResult {
 RunSample make_row(const filter::RelativeNavSolution& estimate,
                    const filter::RelativeNavSolution* truth);
 
+/// Fill a row's meas_ fields: the measurement's error against `truth` (the pose it should have
+/// found) and its sigmas, of R alone and of R + B P_cc B^T (P_cc: the filter's consider
+/// covariance, filter::ConsiderConfig::covariance()).
+void set_measurement(RunSample& row, const geo::RelativePoseMeasurement& z,
+                     const geo::RelativePose& truth, const filter::MatC& P_cc);
+/// Copy the fields a row's later rewrite (a revision) must keep: status, nis, latency,
+/// vision_ok, meas_.
+void keep_frame_fields(RunSample& to, const RunSample& from);
+
 /// Write one run as CSV (see above). `source` names what made it (a scenario). Throws
 /// std::runtime_error when the file cannot be written (an existing file is left as it was).
 void write_run_csv(const std::string& path, const std::string& source, const RunResult& run);
-/// Read it back exactly. Throws std::runtime_error naming the file and line for a malformed
-/// one.
+/// Read it back exactly (also files of the earlier layout without the meas_ columns: those
+/// are NaN). Throws std::runtime_error naming the file and line for a malformed one.
 RunResult read_run_csv(const std::string& path);
 
 /// The file name of run r inside OUT/runs.

@@ -45,19 +45,11 @@ inline constexpr int kMeasDim = 6;
 // relative-pose measurements cannot separate from the pose, carried in the covariance but
 // never estimated (their estimate stays 0). See ConsiderConfig.
 using geo::kConsiderDim;
-namespace cx {
-inline constexpr int kBoresight = 0;       // camera mount rotation error, camera axes (rad)
-inline constexpr int kFocal = 3;           // focal length scale error fx, fy (fraction)
-inline constexpr int kPrincipalPoint = 4;  // principal point error cx, cy (full-resolution px)
-inline constexpr int kDistortion = 6;      // distortion calibration error (fraction of it)
-inline constexpr int kModelScale = 7;      // the tanker is (1 + e) times its model (fraction)
-inline constexpr int kPoseBias = 8;        // what the model's shape leaves: a pose bias of the
-                                           // measurement [m m m rad rad rad], Gauss-Markov
-}  // namespace cx
+namespace cx = geo::cx;
 using VecC = Eigen::Matrix<double, kConsiderDim, 1>;
 using MatC = Eigen::Matrix<double, kConsiderDim, kConsiderDim>;
 using Mat24xC = Eigen::Matrix<double, kStateDim, kConsiderDim>;
-using Mat6xC = Eigen::Matrix<double, 6, kConsiderDim>;
+using geo::Mat6xC;
 
 using Vec24 = Eigen::Matrix<double, kStateDim, 1>;
 using Mat24 = Eigen::Matrix<double, kStateDim, kStateDim>;

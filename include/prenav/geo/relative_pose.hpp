@@ -37,8 +37,19 @@ struct RelativePose {
   }
 };
 
-/// How many consider parameters a measurement can depend on (filter/state.hpp names them).
+/// How many consider parameters a measurement can depend on, and which (the filter carries
+/// them as Schmidt-Kalman consider parameters, filter::ConsiderConfig).
 inline constexpr int kConsiderDim = 14;
+using Mat6xC = Eigen::Matrix<double, 6, kConsiderDim>;
+namespace cx {
+inline constexpr int kBoresight = 0;       // camera mount rotation error, camera axes (rad)
+inline constexpr int kFocal = 3;           // focal length scale error fx, fy (fraction)
+inline constexpr int kPrincipalPoint = 4;  // principal point error cx, cy (full-resolution px)
+inline constexpr int kDistortion = 6;      // distortion calibration error (fraction of it)
+inline constexpr int kModelScale = 7;      // the tanker is (1 + e) times its model (fraction)
+inline constexpr int kPoseBias = 8;        // what the model's shape leaves: a pose bias of the
+                                           // measurement [m m m rad rad rad], Gauss-Markov
+}  // namespace cx
 
 /// A relative-pose measurement (from the image update, or a synthetic pose sensor) with its
 /// 6x6 covariance R in the perturbation coordinates above.
@@ -48,7 +59,7 @@ struct RelativePoseMeasurement {
   Mat6 R = Mat6::Identity();
   // Sensitivity to the filter's consider parameters (filter/state.hpp, cx::): z = h(x) +
   // B c + v with v ~ N(0, R). Zero: the measurement does not depend on them.
-  Eigen::Matrix<double, 6, kConsiderDim> B = Eigen::Matrix<double, 6, kConsiderDim>::Zero();
+  Mat6xC B = Mat6xC::Zero();
 };
 
 }  // namespace prenav::geo

@@ -16,6 +16,12 @@
 //   closed_outward: true       # optional (default false): every part is closed and wound
 //                              # counter-clockwise seen from outside, so back faces may be
 //                              # culled (twice the speed on a software rasteriser)
+//   wing_tip_deflection_m: 0.8 # optional: the wings' in-flight (1 g) bend, up at the tips,
+//                              # applied to the file's (jig) shape (bend_wings below)
+//   articulated: [boom, ruddevator]   # optional: parts (name or material substrings) that
+//                              # move on the real aircraft (the boom about its pivot, control
+//                              # surfaces): their vertices get kArticulatedGroup, which the
+//                              # direct image update leaves out of its fit
 //   temperature:               # optional IR emission 0..1 (see batch_renderer.hpp)
 //     default: 0.5             #   for every vertex not matched below
 //     materials: {exhaust: 1.0, nacelle: 0.72}   # material-name substring -> temperature
@@ -60,12 +66,21 @@ struct Mesh {
 };
 
 /// The temperature group of an emission: 0 the airframe (< 0.6), 1 warm engine parts (< 0.8),
-/// 2 the exhaust; group 3 is free for parts a caller separates.
+/// 2 the exhaust; group 3 (kArticulatedGroup) is for the sidecar's articulated parts.
+inline constexpr std::uint8_t kArticulatedGroup = 3;
 inline std::uint8_t temperature_group(float t) {
   return static_cast<std::uint8_t>(t < 0.6f ? 0 : (t < 0.8f ? 1 : 2));
 }
 /// Mesh::group from Mesh::temperature.
 void assign_temperature_groups(Mesh& mesh);
+
+/// The wing-bending profile per vertex: 0 inboard of the wing root (2 m from the centreline:
+/// the fuselage's half width), ((|y| - root) / (tip - root))^2 outboard, on the parts whose
+/// name or material says wing, nacelle, pylon, inlet, exhaust or engine (what the wing
+/// carries); 0 elsewhere.
+std::vector<float> wing_span_weights(const Mesh& mesh);
+/// Bend the wings up by tip_deflection_m at the tips along wing_span_weights (z_L down).
+void bend_wings(Mesh& mesh, double tip_deflection_m);
 
 /// Load a model through its sidecar (path ending .yaml/.yml) or a model file with a sidecar
 /// beside it. Throws io::ConfigError for a bad sidecar, std::runtime_error for a file assimp

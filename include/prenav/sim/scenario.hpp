@@ -19,6 +19,7 @@
 //     lead_position_ned_sigma_m: [0, 5, 0]   # random lead position error, N(0, sigma^2)
 //     lead_rpy_sigma_deg: [2, 0, 0]          # random lead roll/pitch/yaw error
 //     enlarge_covariance: true               # P0 of those states >= sigma^2 (default true)
+//     from_covariance: false                 # true: every state's error drawn from P0
 //   sensor:
 //     type: image               # image | synthetic | none (free inertial)
 //     rate_hz: 1                # default 1 Hz, as in the thesis
@@ -36,6 +37,8 @@
 //         add_to_R: true        # the filter knows the jitter's size (default true)
 //       noise_sigma: 0          # optional additive Gaussian pixel noise (8-bit levels)
 //       blur_sigma_px: 0        # optional Gaussian blur of the truth image
+//       truth: {...}            # optional: frames independent of the prediction
+//                               # (sim/truth_frames.hpp)
 //   faults: {...}               # optional fault injection, sim/faults.hpp
 #include <prenav/dynamics/config.hpp>
 #include <prenav/dynamics/level_flight.hpp>
@@ -46,6 +49,7 @@
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/replay/replay.hpp>
 #include <prenav/sim/faults.hpp>
+#include <prenav/sim/truth_frames.hpp>
 #include <prenav/update/image_update.hpp>
 
 #include <cstdint>
@@ -65,8 +69,11 @@ struct InitialErrorConfig {
   geo::Vec3 lead_position_ned_sigma_m = geo::Vec3::Zero();
   geo::Vec3 lead_rpy_sigma_rad = geo::Vec3::Zero();
   bool enlarge_covariance = true;
+  // The whole initial error drawn from the filter's P0 (Table 4.2 and the bias sigmas), as a
+  // filter started from a real alignment would be (the other keys then add nothing).
+  bool from_covariance = false;
   bool any() const {
-    return (lead_position_ned_sigma_m.array() > 0.0).any() ||
+    return from_covariance || (lead_position_ned_sigma_m.array() > 0.0).any() ||
            (lead_rpy_sigma_rad.array() > 0.0).any();
   }
 };
@@ -84,6 +91,9 @@ struct ImageSensorConfig {
   JitterConfig jitter;
   double noise_sigma = 0.0;  // 8-bit levels
   double blur_sigma_px = 0.0;
+  // Truth frames independent of the prediction (sim/truth_frames.hpp): the truth airframe,
+  // IR signature, sensor, true camera, background and relative motion, drawn per run.
+  TruthConfig truth;
 };
 
 struct SyntheticSensorConfig {

@@ -16,6 +16,15 @@
 //                 fine over a renderer pyramid; R = k sigma_r^2 (J^T J)^-1 with sigma_r from
 //                 the final residual (so R grows with image noise) and k the residual's
 //                 correlation area (the blur correlates neighbouring pixels).
+//   direct        ours, for frames the prediction did not draw (issue 12): Gauss-Newton on
+//                 the raw intensities against a photometric model of the render fitted in
+//                 the same step (a gain and an offset per temperature group, the sky as a
+//                 plane), robust per-pixel weights, and the Jacobian from one render per
+//                 iteration (the model's image gradient times the flow of the surface point
+//                 each pixel sees); R from the weighted residual and the photometric
+//                 parameters marginalised out; the measurement's sensitivities B to the
+//                 filter's consider parameters (camera calibration, model scale, shape).
+//                 The levels, the acquisition and the tolerances are gauss_newton's.
 //   sigma_point   the unscented variant of section 5.2.2: 2n+1 sigma points from the
 //                 covariance, a separable quadratic "hypersurface" through their 13 scores,
 //                 a jump to its minimum, the spread shrunk around it, repeated; R from the
@@ -31,6 +40,7 @@
 #include <opencv2/core.hpp>
 
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -40,11 +50,12 @@ class ConfigNode;
 
 namespace prenav::update {
 
-enum class SearchKind { kThesis, kGaussNewton, kSigmaPoint };
+enum class SearchKind { kThesis, kGaussNewton, kSigmaPoint, kDirect };
 inline constexpr io::EnumName<SearchKind> kSearchNames[] = {
     {SearchKind::kThesis, "thesis"},
     {SearchKind::kGaussNewton, "gauss_newton"},
-    {SearchKind::kSigmaPoint, "sigma_point"}};
+    {SearchKind::kSigmaPoint, "sigma_point"},
+    {SearchKind::kDirect, "direct"}};
 const char* search_name(SearchKind kind);
 SearchKind search_from_name(const std::string& name);  // std::invalid_argument if unknown
 std::vector<std::string> search_names();
@@ -137,6 +148,38 @@ struct GaussNewtonConfig {
   double prealign_min_sigma_m = 4.0;
 };
 
+// The direct search's own settings (its levels, blurs, iteration caps, tolerances and the
+// acquisition are GaussNewtonConfig's).
+struct DirectConfig {
+  enum class Loss { kLeastSquares, kHuber, kTukey };
+  // Coarse levels always use Huber (convex: the basin stays wide); the finest level uses this.
+  // Tukey's biweight gives zero weight to residuals beyond tukey_c scale units, so a cloud at
+  // an edge or a part the model lacks stops pulling the pose at all.
+  Loss loss = Loss::kTukey;
+  double huber_k = 1.345;  // scale units (95% efficiency under Gaussian noise)
+  double tukey_c = 4.685;  // scale units (95% efficiency)
+  // The scale of the residuals is 1.4826 MAD over the informative pixels (model gradient
+  // above this, 8-bit levels per pixel of the level: well above what sensor noise leaves
+  // after the blur, far below an edge's tens of levels per pixel).
+  double informative_gradient = 2.0;
+  double min_scale = 1.0;  // 8-bit levels: the scale's floor (a noise-free synthetic frame)
+  // R = k sigma_r^2 (J^T W J)_schur^-1 with sigma_r the weighted residual RMS, at least this
+  // (8-bit levels): the rasterisation's edge error, calibrated like min_residual_sigma.
+  double min_residual_sigma = 3.0;
+  bool group_gains = true;       // one gain and offset per temperature group (else one)
+  bool background_plane = true;  // the sky as a plane in the image (else a constant)
+  int min_group_px = 30;         // a smaller group joins the airframe's (level pixels)
+  // The pixels compared: the model's bounding box at the level's start, grown by the blur's
+  // reach and this margin (full-resolution pixels) for the search's moves.
+  int roi_margin_px = 24;
+  bool consider = true;  // fill RelativePoseMeasurement::B (filter.consider)
+};
+
+inline constexpr io::EnumName<DirectConfig::Loss> kLossNames[] = {
+    {DirectConfig::Loss::kLeastSquares, "least_squares"},
+    {DirectConfig::Loss::kHuber, "huber"},
+    {DirectConfig::Loss::kTukey, "tukey"}};
+
 struct SigmaPointConfig {
   double kappa = -3.0;  // spread sqrt(n + kappa) prior sigmas (n = 6)
   int max_iterations = 25;
@@ -177,12 +220,15 @@ struct UpdateConfig {
   vision::OcclusionConfig occlusion;
   ThesisSearchConfig thesis;
   GaussNewtonConfig gauss_newton;
+  DirectConfig direct;
   SigmaPointConfig sigma_point;
 
   /// The `update` mapping of config/update.yaml (degrees at this edge).
   static UpdateConfig from_config(const io::ConfigNode& node);
   /// The renderer downscales the configured search needs.
   std::vector<int> required_downscales() const;
+  /// Whether the search needs the renderers' geometry outputs (RendererConfig).
+  bool needs_geometry() const { return search == SearchKind::kDirect; }
 };
 
 struct UpdateResult {
@@ -194,11 +240,17 @@ struct UpdateResult {
   int iterations = 0;
   double latency_s = 0.0;    // wall time of the whole update
   double final_score = 0.0;  // metric of the best render against the frame
-  double correlation = 0.0;  // normalised correlation of it (ssd, gradient)
+  double correlation = 0.0;  // normalised correlation of it (ssd, gradient; direct: of the fit)
+  double residual_sigma = std::numeric_limits<double>::quiet_NaN();   // direct: 8-bit levels
+  double inlier_fraction = std::numeric_limits<double>::quiet_NaN();  // direct: weight > 0.5
   // The occlusion check of the final pose (NaN when the search failed before it).
   double unexplained_fraction = std::numeric_limits<double>::quiet_NaN();
   bool ok() const { return status == UpdateStatus::kOk; }
 };
+
+namespace detail {
+struct DirectMaps;  // the direct search's per-level lens maps (search.hpp)
+}
 
 class ImageUpdater {
  public:
@@ -220,6 +272,7 @@ class ImageUpdater {
   UpdateConfig config_;
   std::vector<PoseRenderer*> renderers_;
   cv::Size frame_size_;
+  std::shared_ptr<const detail::DirectMaps> direct_maps_;  // built once (direct search)
 };
 
 }  // namespace prenav::update

@@ -18,6 +18,15 @@ struct RendererConfig;
 
 namespace prenav::update {
 
+/// One pose's render with the renderer's geometry outputs (render::Atlas::surface, groups):
+/// what the direct search's photometric fit and one-render Jacobian need. Views, valid until
+/// the next call.
+struct GeometryTile {
+  cv::Mat image;    // CV_8UC1, the render
+  cv::Mat surface;  // CV_32FC4: lead-frame point (m) and 1 where the model covers the pixel
+  cv::Mat groups;   // CV_8UC4: the emission of each temperature group
+};
+
 class PoseRenderer {
  public:
   virtual ~PoseRenderer() = default;
@@ -30,6 +39,10 @@ class PoseRenderer {
   virtual int downscale() const = 0;
   /// The intrinsics of a tile (the camera at 1/downscale() resolution).
   virtual render::CameraIntrinsics tile_camera() const = 0;
+  /// Whether render_geometry() works (a renderer built with geometry outputs).
+  virtual bool has_geometry() const { return false; }
+  /// One pose with its geometry outputs; std::logic_error when !has_geometry().
+  virtual GeometryTile render_geometry(const geo::RelativePose& pose);
 };
 
 /// render::BatchRenderer behind the PoseRenderer interface (no ownership).
@@ -41,6 +54,8 @@ class BatchPoseRenderer : public PoseRenderer {
   cv::Size tile_size() const override;
   int downscale() const override;
   render::CameraIntrinsics tile_camera() const override;
+  bool has_geometry() const override;
+  GeometryTile render_geometry(const geo::RelativePose& pose) override;
 
  private:
   render::BatchRenderer& renderer_;
@@ -49,7 +64,8 @@ class BatchPoseRenderer : public PoseRenderer {
 /// Batch renderers of one model at several resolutions (a coarse-to-fine pyramid), owned.
 class RendererPyramid {
  public:
-  /// One BatchRenderer per downscale factor (each config.downscale replaced by the factor).
+  /// One BatchRenderer per downscale factor (each config.downscale replaced by the factor;
+  /// config.geometry_outputs as given, see UpdateConfig::needs_geometry()).
   RendererPyramid(const render::RendererConfig& config, const render::Mesh& mesh,
                   const std::vector<int>& downscales);
   ~RendererPyramid();

@@ -59,5 +59,10 @@ UnexplainedRegion unexplained_region(const cv::Mat& frame, const cv::Mat& render
 inline bool occluded(const UnexplainedRegion& u, const OcclusionConfig& c) {
   return c.enabled && u.fraction > c.max_fraction;
 }
+/// The same for an unexplained fraction of the silhouette computed elsewhere (the direct
+/// search's check on its fitted model).
+inline bool occluded_fraction(double fraction, const OcclusionConfig& c) {
+  return c.enabled && fraction > c.max_fraction;
+}
 
 }  // namespace prenav::vision

@@ -1,0 +1,690 @@
+// The direct search (UpdateConfig::search = direct; issue 12): Gauss-Newton on the raw
+// intensities of the frame against a photometric model of one render per iteration.
+//
+// At a pose x the renderer gives, per pixel, the emission of each temperature group and the
+// lead-frame point the pixel sees. The model image is linear in its photometric parameters:
+//   m(u) = sum_g (a_g E_g(u) + b_g 1_g(u)) + (1 - c(u)) (k0 + k1 u' + k2 v')
+// (E_g: group g's emission, 1_g its coverage, c the model's coverage, u' v' centred pixel
+// coordinates), everything blurred by the level's blur as the frame is. The gains and
+// offsets absorb the camera's gain and level (AGC, drift) and how far each class of parts
+// (airframe, engines, exhaust) is off the model's temperatures; the plane absorbs the sky's
+// gradient. The parameters are fitted by iteratively reweighted least squares at each pose
+// (variable projection: the pose step sees them marginalised out).
+//
+// The pose Jacobian needs no perturbed renders: a pose change delta moves the surface point
+// p_c = s_c + C_L_c q seen at u by dp_c = ds + dphi x (C_L_c (q - p)) (the pivot p), which
+// moves its image by du = (du/dp_c) dp_c, so dm/ddelta = grad m(u) . du/ddelta. Off the
+// silhouette (where the blurred edge still has a gradient) q is the normalised-convolution
+// average of the nearby surface points. One render per iteration instead of 13.
+//
+// Robust weights: Huber on the coarse levels (convex), Tukey's biweight on the finest, with
+// the scale from the MAD of the informative pixels' residuals, so clouds at an edge, parts
+// the model lacks and occluders stop pulling the pose.
+//
+// R = k sigma_r^2 (J^T W J - J^T W P (P^T W P)^-1 P^T W J)^-1: the weighted residual and the
+// photometric parameters P marginalised (the Schur complement), k the blur's correlation
+// area. B, the sensitivity to the filter's consider parameters: the same least-squares
+// solve applied to the image displacement each calibration error causes (focal length:
+// (u - c) e; principal point: a shift; distortion: e (D(u) - u)), and in closed form for a
+// camera rotation, the model's scale and the shape's pose bias.
+#include <prenav/geo/units.hpp>
+#include <prenav/render/model.hpp>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
+
+#include "search.hpp"
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+namespace prenav::update::detail {
+
+namespace {
+
+using MatX = Eigen::MatrixXd;
+using VecX = Eigen::VectorXd;
+using Loss = DirectConfig::Loss;
+
+constexpr int kMaxGroups = 4;
+
+// rho(r) / scale^2 and the IRLS weight of a residual in scale units.
+double loss_rho(Loss loss, double t, const DirectConfig& c) {
+  const double a = std::abs(t);
+  switch (loss) {
+    case Loss::kLeastSquares:
+      return 0.5 * t * t;
+    case Loss::kHuber:
+      return a <= c.huber_k ? 0.5 * t * t : c.huber_k * (a - 0.5 * c.huber_k);
+    case Loss::kTukey: {
+      const double k2 = c.tukey_c * c.tukey_c;
+      if (a >= c.tukey_c) return k2 / 6.0;
+      const double s = 1.0 - (t * t) / k2;
+      return k2 / 6.0 * (1.0 - s * s * s);
+    }
+  }
+  return 0.5 * t * t;
+}
+
+double loss_weight(Loss loss, double t, const DirectConfig& c) {
+  const double a = std::abs(t);
+  switch (loss) {
+    case Loss::kLeastSquares:
+      return 1.0;
+    case Loss::kHuber:
+      return a <= c.huber_k ? 1.0 : c.huber_k / a;
+    case Loss::kTukey: {
+      if (a >= c.tukey_c) return 0.0;
+      const double s = 1.0 - (t * t) / (c.tukey_c * c.tukey_c);
+      return s * s;
+    }
+  }
+  return 1.0;
+}
+
+// 1.4826 times the median absolute value (the Gaussian sigma of a contaminated sample).
+double robust_scale(std::vector<double>& abs_values) {
+  if (abs_values.empty()) return 0.0;
+  const auto mid = abs_values.begin() + static_cast<std::ptrdiff_t>(abs_values.size() / 2);
+  std::nth_element(abs_values.begin(), mid, abs_values.end());
+  return 1.4826 * *mid;
+}
+
+// The compared region of one level: fixed while the level iterates, so costs compare.
+struct Roi {
+  cv::Rect rect;  // in the level's pixels
+  cv::Rect ext;   // rect grown by the blur's reach (the blurs' support)
+};
+
+using MatXf = Eigen::MatrixXf;
+using VecXf = Eigen::VectorXf;
+
+// Everything one pose's render gives the search (one linearisation). Pixels are the rect's,
+// row by row.
+struct Linearisation {
+  int p = 0;             // photometric parameters
+  MatXf M;               // n x (6 + p): the pose Jacobian (pivot coordinates), the basis
+  VecXf f;               // the blurred frame
+  VecX theta;            // the fitted photometric parameters
+  VecXf r;               // residual m - f
+  VecXf w;               // robust weights
+  VecXf valid;           // 1, or 0 near an articulated part (render::kArticulatedGroup)
+  VecXf gx, gy;          // model gradient (levels per pixel)
+  cv::Mat coverage;      // the model's coverage in rect (CV_8U, 255 covered)
+  double scale = 1.0;    // the robust scale used (levels)
+  double cost = 0.0;     // sum rho(r / scale) scale^2
+  double wrr = 0.0;      // sum w r^2
+  double wsum = 0.0;     // sum w
+  bool touches = false;  // the model reaches the edge of rect: the ROI must grow
+  int silhouette_px = 0;
+  // The normal equations (Schur complement over the photometric parameters) and gradient.
+  Mat6 A = Mat6::Zero();
+  Vec6 g = Vec6::Zero();
+  MatX CinvBt;  // (P^T W P)^-1 P^T W J, p x 6
+};
+
+Roi make_roi(const cv::Mat& coverage, int margin_px, int reach_px) {
+  const cv::Rect box = cv::boundingRect(coverage);
+  const cv::Rect tile(0, 0, coverage.cols, coverage.rows);
+  Roi roi;
+  const int grow = margin_px + reach_px;
+  roi.rect =
+      cv::Rect(box.x - grow, box.y - grow, box.width + 2 * grow, box.height + 2 * grow) & tile;
+  roi.ext = cv::Rect(roi.rect.x - reach_px, roi.rect.y - reach_px, roi.rect.width + 2 * reach_px,
+                     roi.rect.height + 2 * reach_px) &
+            tile;
+  return roi;
+}
+
+// A CV_32F image of ext's size, blurred, cropped to rect, copied into column `col` of M.
+void append_column(const cv::Mat& img_ext, const Roi& roi, double sigma, MatXf* M, int col) {
+  cv::Mat b;
+  if (sigma > 0.0) {
+    cv::GaussianBlur(img_ext, b, cv::Size(), sigma, sigma, cv::BORDER_REPLICATE);
+  } else {
+    b = img_ext;
+  }
+  const cv::Mat crop =
+      b(cv::Rect(roi.rect.x - roi.ext.x, roi.rect.y - roi.ext.y, roi.rect.width, roi.rect.height));
+  const int w = roi.rect.width;
+  float* dst = M->col(col).data();
+  for (int y = 0; y < crop.rows; ++y) {
+    const float* row = crop.ptr<float>(y);
+    std::copy(row, row + w, dst + static_cast<std::ptrdiff_t>(y) * w);
+  }
+}
+
+// Z^T Z of the columns of Z (lower triangle filled both ways), accumulated in double from
+// float data: one symmetric rank-k product.
+MatX gram(const MatXf& Z) {
+  MatXf H = MatXf::Zero(Z.cols(), Z.cols());
+  H.selfadjointView<Eigen::Lower>().rankUpdate(Z.transpose());
+  MatX Hd = H.cast<double>();
+  Hd.triangularView<Eigen::StrictlyUpper>() = Hd.transpose();
+  return Hd;
+}
+
+// The robust scale of a linearisation's residuals: 1.4826 MAD over the informative pixels
+// (all valid ones when too few are), at least min_scale.
+double scale_of(const Linearisation& L, const DirectConfig& dc) {
+  const auto n = L.r.size();
+  std::vector<double> abs_r;
+  abs_r.reserve(static_cast<std::size_t>(n));
+  const double g2 = dc.informative_gradient * dc.informative_gradient;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (L.valid(i) > 0.0f && L.gx(i) * L.gx(i) + L.gy(i) * L.gy(i) > g2) {
+      abs_r.push_back(std::abs(L.r(i)));
+    }
+  }
+  if (abs_r.size() < 32) {
+    abs_r.clear();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      if (L.valid(i) > 0.0f) abs_r.push_back(std::abs(L.r(i)));
+    }
+  }
+  return std::max(dc.min_scale, robust_scale(abs_r));
+}
+
+// sum rho(r / scale) scale^2 over the valid pixels.
+double cost_of(const Linearisation& L, Loss loss, double scale, const DirectConfig& dc) {
+  double c = 0.0;
+  for (Eigen::Index i = 0; i < L.r.size(); ++i) {
+    if (L.valid(i) > 0.0f) c += loss_rho(loss, L.r(i) / scale, dc);
+  }
+  return c * scale * scale;
+}
+
+// The photometric fit at fixed geometry, `passes` of IRLS from the weights in L->w: theta,
+// r, gradient, scale, weights.
+void fit_photometric(Linearisation* L, const Roi& roi, Loss loss, double fixed_scale, int passes,
+                     const DirectConfig& dc) {
+  const int n = static_cast<int>(L->f.size());
+  const int p = L->p;
+  cv::Mat m_img(roi.rect.height, roi.rect.width, CV_32F), gx, gy;
+  MatXf Z(n, p + 1);
+  for (int pass = 0; pass < passes; ++pass) {
+    const VecXf sw = L->w.cwiseSqrt();
+    Z.leftCols(p) = sw.asDiagonal() * L->M.rightCols(p);
+    Z.col(p) = sw.cwiseProduct(L->f);
+    const MatX H = gram(Z);
+    MatX C = H.topLeftCorner(p, p);
+    C.diagonal().array() += 1e-9 * std::max(1.0, C.diagonal().maxCoeff());
+    L->theta = C.ldlt().solve(H.col(p).head(p));
+    L->r = L->M.rightCols(p) * L->theta.cast<float>() - L->f;
+    // The model's gradient (Scharr, levels per pixel): the informative pixels and J.
+    Eigen::Map<VecXf>(m_img.ptr<float>(), n) = L->r + L->f;
+    cv::Scharr(m_img, gx, CV_32F, 1, 0, 1.0 / 32.0, 0.0, cv::BORDER_REPLICATE);
+    cv::Scharr(m_img, gy, CV_32F, 0, 1, 1.0 / 32.0, 0.0, cv::BORDER_REPLICATE);
+    L->gx = Eigen::Map<const VecXf>(gx.ptr<float>(), n);
+    L->gy = Eigen::Map<const VecXf>(gy.ptr<float>(), n);
+    L->scale = fixed_scale > 0.0 ? fixed_scale : scale_of(*L, dc);
+    for (int i = 0; i < n; ++i) {
+      L->w(i) = L->valid(i) * static_cast<float>(loss_weight(loss, L->r(i) / L->scale, dc));
+    }
+  }
+  L->cost = cost_of(*L, loss, L->scale, dc);
+}
+
+// One render at x: the basis, the photometric fit, the pose Jacobian and the normal
+// equations. False when the model is not in the tile at all. `w0`: starting weights of the
+// photometric fit (the last linearisation's on this ROI), or null.
+bool linearise(const Context& ctx, PoseRenderer& renderer, const RelativePose& x,
+               const cv::Mat& frame_blur, const Roi& roi, double sigma, Loss loss,
+               double fixed_scale, const VecXf* w0, Linearisation* L) {
+  const DirectConfig& dc = ctx.cfg.direct;
+  const GeometryTile gt = renderer.render_geometry(x);
+  cv::Mat cov_full;
+  cv::extractChannel(gt.surface, cov_full, 3);
+  const cv::Mat cov_mask = cov_full > 0.5f;
+  if (cv::countNonZero(cov_mask) == 0) return false;
+  const cv::Mat surf = gt.surface(roi.ext);
+  const cv::Mat groups = gt.groups(roi.ext);
+  cv::Mat cov;
+  cv::extractChannel(surf, cov, 3);
+  const int n = roi.rect.area();
+
+  // Temperature groups with enough pixels get their own gain and offset; the others join
+  // the airframe's (group 0), or the largest group when the airframe is not in view.
+  std::array<cv::Mat, kMaxGroups> g8;
+  cv::split(groups, g8.data());
+  std::array<int, kMaxGroups> count{};
+  for (int g = 0; g < kMaxGroups; ++g) count[g] = cv::countNonZero(g8[g]);
+  // Articulated parts (the boom, control surfaces) move on the real aircraft: no basis, and
+  // the pixels within the blur's reach of them are left out.
+  const int art = render::kArticulatedGroup;
+  const bool any_articulated = count[art] > 0;
+  count[art] = 0;
+  std::array<int, kMaxGroups> target{};
+  int base = 0;
+  for (int g = 1; g < kMaxGroups; ++g) {
+    if (count[g] > count[base]) base = g;
+  }
+  if (count[0] >= dc.min_group_px) base = 0;
+  std::vector<int> kept;
+  for (int g = 0; g < kMaxGroups; ++g) {
+    if (g == art) continue;
+    const bool own = dc.group_gains && count[g] >= dc.min_group_px;
+    target[g] = own ? g : base;
+    if (own || (g == base && count[g] > 0)) {
+      if (std::find(kept.begin(), kept.end(), target[g]) == kept.end()) kept.push_back(target[g]);
+    }
+  }
+  const int n_bg = dc.background_plane ? 3 : 1;
+  L->p = 2 * static_cast<int>(kept.size()) + n_bg;
+  L->M.resize(n, kDof + L->p);
+  int col = kDof;
+  for (int t : kept) {
+    cv::Mat e = cv::Mat::zeros(roi.ext.size(), CV_32F), ind = e.clone();
+    for (int g = 0; g < kMaxGroups; ++g) {
+      if (g == art || target[g] != t || count[g] == 0) continue;
+      cv::Mat gf;
+      g8[g].convertTo(gf, CV_32F);
+      e += gf;
+      ind.setTo(1.0f, g8[g] > 0);
+    }
+    append_column(e, roi, sigma, &L->M, col++);
+    append_column(ind, roi, sigma, &L->M, col++);
+  }
+  const cv::Mat bg = 1.0f - cov;
+  append_column(bg, roi, sigma, &L->M, col++);
+  if (dc.background_plane) {
+    // Centred, unit-range coordinates keep the normal equations conditioned.
+    const float cu = 0.5f * static_cast<float>(renderer.tile_size().width - 1);
+    const float cv_ = 0.5f * static_cast<float>(renderer.tile_size().height - 1);
+    const float s = 1.0f / static_cast<float>(std::max(1, renderer.tile_size().width));
+    cv::Mat bu(roi.ext.size(), CV_32F), bv(roi.ext.size(), CV_32F);
+    for (int y = 0; y < bu.rows; ++y) {
+      const float* b = bg.ptr<float>(y);
+      float* pu = bu.ptr<float>(y);
+      float* pv = bv.ptr<float>(y);
+      const float vy = (static_cast<float>(roi.ext.y + y) - cv_) * s;
+      for (int xx = 0; xx < bu.cols; ++xx) {
+        pu[xx] = b[xx] * (static_cast<float>(roi.ext.x + xx) - cu) * s;
+        pv[xx] = b[xx] * vy;
+      }
+    }
+    append_column(bu, roi, sigma, &L->M, col++);
+    append_column(bv, roi, sigma, &L->M, col++);
+  }
+  L->f.resize(n);
+  {
+    const cv::Mat fr = frame_blur(roi.rect);
+    for (int y = 0; y < fr.rows; ++y) {
+      const float* row = fr.ptr<float>(y);
+      std::copy(row, row + fr.cols, L->f.data() + static_cast<std::ptrdiff_t>(y) * fr.cols);
+    }
+  }
+  const cv::Rect in_ext(roi.rect.x - roi.ext.x, roi.rect.y - roi.ext.y, roi.rect.width,
+                        roi.rect.height);
+  L->valid = VecXf::Ones(n);
+  if (any_articulated) {
+    cv::Mat moving = g8[art] > 0;
+    const int rp = static_cast<int>(std::ceil(2.0 * sigma)) + 1;
+    cv::dilate(moving, moving,
+               cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * rp + 1, 2 * rp + 1)));
+    const cv::Mat mv = moving(in_ext);
+    for (int y = 0; y < mv.rows; ++y) {
+      const std::uint8_t* row = mv.ptr<std::uint8_t>(y);
+      for (int xx = 0; xx < mv.cols; ++xx) {
+        if (row[xx] != 0) L->valid(static_cast<Eigen::Index>(y) * mv.cols + xx) = 0.0f;
+      }
+    }
+    L->coverage = (cov(in_ext) > 0.5f) & (mv == 0);
+  } else {
+    L->coverage = cov(in_ext) > 0.5f;
+  }
+  L->silhouette_px = cv::countNonZero(L->coverage);
+  // The model touching the rect's edge (where the tile does not end) means the ROI is stale.
+  {
+    const cv::Rect box = cv::boundingRect(cov_mask);
+    const cv::Rect tile(0, 0, cov_full.cols, cov_full.rows);
+    L->touches = (box.x <= roi.rect.x && roi.rect.x > 0) ||
+                 (box.y <= roi.rect.y && roi.rect.y > 0) ||
+                 (box.br().x >= roi.rect.br().x && roi.rect.br().x < tile.width) ||
+                 (box.br().y >= roi.rect.br().y && roi.rect.br().y < tile.height);
+  }
+
+  // Photometric fit: from the last weights on this ROI one pass does; from scratch three.
+  if (w0 != nullptr && w0->size() == n) {
+    L->w = w0->cwiseProduct(L->valid);
+    fit_photometric(L, roi, loss, fixed_scale, 1, dc);
+  } else {
+    L->w = L->valid;
+    fit_photometric(L, roi, loss, fixed_scale, loss == Loss::kLeastSquares ? 1 : 3, dc);
+  }
+
+  // The surface point near every pixel: normalised convolution of the covered points over
+  // the blur's reach plus a pixel.
+  const double sq = sigma + 1.0;
+  std::array<cv::Mat, 4> sc;
+  cv::split(surf, sc.data());
+  cv::Mat cb;
+  cv::GaussianBlur(cov, cb, cv::Size(), sq, sq, cv::BORDER_REPLICATE);
+  std::array<cv::Mat, 3> qb;
+  for (int k = 0; k < 3; ++k) {
+    cv::GaussianBlur(sc[k], qb[k], cv::Size(), sq, sq, cv::BORDER_REPLICATE);
+  }
+  const render::CameraIntrinsics cam = renderer.tile_camera();
+  const Eigen::Matrix3f C = x.C_L_c.cast<float>();
+  const Eigen::Vector3f s_c = x.s_c.cast<float>();
+  const Eigen::Vector3f piv = ctx.pivot.p_L.cast<float>();
+  const auto fx = static_cast<float>(cam.fx), fy = static_cast<float>(cam.fy);
+  const int w = roi.rect.width;
+  L->M.leftCols<kDof>().setZero();
+  for (int y = 0; y < roi.rect.height; ++y) {
+    const float* cbr = cb.ptr<float>(y + in_ext.y) + in_ext.x;
+    const float* q0 = qb[0].ptr<float>(y + in_ext.y) + in_ext.x;
+    const float* q1 = qb[1].ptr<float>(y + in_ext.y) + in_ext.x;
+    const float* q2 = qb[2].ptr<float>(y + in_ext.y) + in_ext.x;
+    for (int xx = 0; xx < w; ++xx) {
+      const Eigen::Index i = static_cast<Eigen::Index>(y) * w + xx;
+      if (!(cbr[xx] > 1e-3f) || L->w(i) == 0.0f) continue;
+      const float gxi = L->gx(i), gyi = L->gy(i);
+      if (gxi == 0.0f && gyi == 0.0f) continue;
+      const float ic = 1.0f / cbr[xx];
+      const Eigen::Vector3f q(q0[xx] * ic, q1[xx] * ic, q2[xx] * ic);
+      const Eigen::Vector3f pc = s_c + C * q;
+      if (!(pc.z() > 1e-3f)) continue;
+      const float iz = 1.0f / pc.z();
+      const Eigen::Vector3f dm_dpc(gxi * fx * iz, gyi * fy * iz,
+                                   -(gxi * fx * pc.x() + gyi * fy * pc.y()) * iz * iz);
+      // The image content moves by du: at a fixed pixel the model changes by -grad m . du.
+      const Eigen::Vector3f lever = C * (q - piv);
+      const Eigen::Vector3f jr = lever.cross(dm_dpc);
+      L->M(i, 0) = -dm_dpc.x();
+      L->M(i, 1) = -dm_dpc.y();
+      L->M(i, 2) = -dm_dpc.z();
+      L->M(i, 3) = -jr.x();
+      L->M(i, 4) = -jr.y();
+      L->M(i, 5) = -jr.z();
+    }
+  }
+  // Normal equations with the photometric parameters marginalised (Schur complement), all
+  // from one symmetric product of sqrt(w) [J P r].
+  const int p = L->p;
+  MatXf Z(n, kDof + p + 1);
+  const VecXf sw = L->w.cwiseSqrt();
+  Z.leftCols(kDof + p) = sw.asDiagonal() * L->M;
+  Z.col(kDof + p) = sw.cwiseProduct(L->r);
+  const MatX H = gram(Z);
+  const Mat6 A = H.topLeftCorner<kDof, kDof>();
+  const MatX Bt = H.block(0, kDof, kDof, p);
+  MatX Cm = H.block(kDof, kDof, p, p);
+  Cm.diagonal().array() += 1e-9 * std::max(1.0, Cm.diagonal().maxCoeff());
+  const Eigen::LDLT<MatX> Cl(Cm);
+  L->CinvBt = Cl.solve(Bt.transpose());
+  L->A = A - Bt * L->CinvBt;
+  L->g = H.col(kDof + p).head<kDof>() - L->CinvBt.transpose() * H.col(kDof + p).segment(kDof, p);
+  L->wrr = H(kDof + p, kDof + p);
+  L->wsum = static_cast<double>(L->w.sum());
+  return true;
+}
+
+// The pose change (pivot coordinates) whose model change J delta best matches y (levels per
+// pixel): the marginalised least-squares solve.
+Vec6 solve_displacement(const Linearisation& L, const Eigen::LDLT<Mat6>& A, const VecXf& y) {
+  const VecXf Wy = L.w.cwiseProduct(y);
+  const VecX bJ = (L.M.leftCols<kDof>().transpose() * Wy).cast<double>();
+  const VecX bP = (L.M.rightCols(L.p).transpose() * Wy).cast<double>();
+  const Vec6 b = bJ - L.CinvBt.transpose() * bP;
+  return A.solve(b);
+}
+
+// The measurement's sensitivities to the consider parameters (geo::cx), in RelativePose
+// coordinates: z = h(x) + B c.
+geo::Mat6xC consider_sensitivity(const Context& ctx, const Linearisation& L, const Roi& roi,
+                                 PoseRenderer& renderer, std::size_t level_index,
+                                 const RelativePose& pose) {
+  geo::Mat6xC B = geo::Mat6xC::Zero();
+  const Mat6 T = ctx.pivot.T(pose);
+  const Eigen::LDLT<Mat6> A(L.A);
+  const render::CameraIntrinsics cam = renderer.tile_camera();
+  const int n = static_cast<int>(L.f.size());
+  const int w = roi.rect.width;
+  const auto ds = static_cast<float>(renderer.downscale());
+  VecXf yf(n), yx(n), yy(n), yd(n);
+  const cv::Mat* dist = nullptr;
+  if (ctx.direct_maps != nullptr && level_index < ctx.direct_maps->distortion_px.size() &&
+      !ctx.direct_maps->distortion_px[level_index].empty()) {
+    dist = &ctx.direct_maps->distortion_px[level_index];
+  }
+  for (int i = 0; i < n; ++i) {
+    const int u = roi.rect.x + i % w;
+    const int v = roi.rect.y + i / w;
+    // A frame displaced by d reads f(u) = m(u - d) = m - grad m . d; the fit follows with
+    // J delta = -grad m . d, and that delta is the measurement's error.
+    yf(i) = -(L.gx(i) * static_cast<float>(u - cam.cx) + L.gy(i) * static_cast<float>(v - cam.cy));
+    yx(i) = -L.gx(i) / ds;  // per full-resolution pixel of principal point
+    yy(i) = -L.gy(i) / ds;
+    if (dist != nullptr) {
+      const cv::Vec2f d = dist->at<cv::Vec2f>(v, u);
+      yd(i) = -(L.gx(i) * d[0] + L.gy(i) * d[1]);  // per unit fraction of the distortion
+    } else {
+      yd(i) = 0.0f;
+    }
+  }
+  B.col(geo::cx::kFocal) = T * solve_displacement(L, A, yf);
+  B.col(geo::cx::kPrincipalPoint) = T * solve_displacement(L, A, yx);
+  B.col(geo::cx::kPrincipalPoint + 1) = T * solve_displacement(L, A, yy);
+  B.col(geo::cx::kDistortion) = T * solve_displacement(L, A, yd);
+  // The true camera axes turned by b (C_c_true = exp(-b x) C_c): the image shows the pose
+  // turned by -b, s -> s + s x b, C_L_c -> exp(-b x) C_L_c.
+  B.block<3, 3>(0, geo::cx::kBoresight) = geo::skew(pose.s_c);
+  B.block<3, 3>(3, geo::cx::kBoresight) = -geo::Mat3::Identity();
+  // A tanker (1 + e) times its model about the model's origin renders like the model at
+  // s_c / (1 + e): the fit lands e s_c short.
+  B.block<3, 1>(0, geo::cx::kModelScale) = -pose.s_c;
+  B.block<6, 6>(0, geo::cx::kPoseBias) = Mat6::Identity();
+  return B;
+}
+
+// The occlusion check on the fitted model: pixels inside the silhouette (one pixel in from
+// its edge) that the fit leaves more than residual_level off, opened by min_width_px.
+// Outside the silhouette lies the sky, whose clouds the fit does not model and the pose does
+// not depend on; inside, a per-group photometric fit explains any temperature mismatch of
+// a whole class of parts, so what is left is an occluder (or a different airframe).
+void occlusion_of(const Linearisation& L, const Roi& roi, int downscale,
+                  const vision::OcclusionConfig& oc, UpdateResult* r) {
+  cv::Mat res(roi.rect.height, roi.rect.width, CV_32F);
+  Eigen::Map<VecXf>(res.ptr<float>(), L.r.size()) = L.r.cwiseAbs();
+  cv::Mat inside;
+  cv::erode(L.coverage, inside, cv::Mat());
+  cv::Mat out = (res > oc.residual_level) & inside;
+  const int wpx = std::max(1, (oc.min_width_px + downscale - 1) / downscale);
+  if (wpx > 1) {
+    cv::morphologyEx(out, out, cv::MORPH_OPEN,
+                     cv::getStructuringElement(cv::MORPH_RECT, cv::Size(wpx, wpx)));
+  }
+  const int area = cv::countNonZero(out);
+  r->unexplained_fraction = L.silhouette_px > 0 ? static_cast<double>(area) / L.silhouette_px
+                                                : std::numeric_limits<double>::infinity();
+}
+
+double correlation(const VecXf& af, const VecXf& bf) {
+  const VecX a = af.cast<double>(), b = bf.cast<double>();
+  const double ma = a.mean(), mb = b.mean();
+  const double saa = (a.array() - ma).square().sum();
+  const double sbb = (b.array() - mb).square().sum();
+  if (!(saa > 0.0) || !(sbb > 0.0)) return 0.0;
+  return ((a.array() - ma) * (b.array() - mb)).sum() / std::sqrt(saa * sbb);
+}
+
+}  // namespace
+
+UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>& levels,
+                           UpdateResult r) {
+  const GaussNewtonConfig& gn = ctx.cfg.gauss_newton;
+  const DirectConfig& dc = ctx.cfg.direct;
+  for (PoseRenderer* lv : levels) {
+    if (!lv->has_geometry()) {
+      throw std::logic_error("direct search: the renderers need geometry outputs");
+    }
+  }
+  const Vec6 max_step = gn.max_step_sigma * ctx.P.diagonal().cwiseSqrt();
+  RelativePose x = ctx.prior;
+  if (wide_prior(gn, ctx.P)) x = moment_prealign(ctx, *levels.front(), &r);
+  const std::size_t start = gauss_newton_start_level(gn, ctx.P, levels);
+  Linearisation final_lin;
+  Roi final_roi;
+  std::size_t final_level = 0;
+  bool first = true;
+  for (std::size_t li = start; li < levels.size(); ++li) {
+    PoseRenderer& renderer = *levels[li];
+    const cv::Size size = renderer.tile_size();
+    const double sigma = gn.blur_sigma_px[li];
+    const bool last_level = li + 1 == levels.size();
+    const Loss loss =
+        last_level ? dc.loss : (dc.loss == Loss::kLeastSquares ? dc.loss : Loss::kHuber);
+    cv::Mat frame;
+    if (ctx.frame_gray.size() == size) {
+      frame = ctx.frame_gray.clone();
+    } else {
+      cv::resize(ctx.frame_gray, frame, size, 0, 0, cv::INTER_AREA);
+    }
+    if (sigma > 0.0) cv::GaussianBlur(frame, frame, cv::Size(), sigma, sigma, cv::BORDER_REPLICATE);
+    const Vec6 h = gn.fd_step * static_cast<double>(renderer.downscale());
+    const int reach = static_cast<int>(std::ceil(3.0 * (sigma + 1.0))) + 1;
+    const int margin = (dc.roi_margin_px + renderer.downscale() - 1) / renderer.downscale();
+
+    double lambda = gn.lambda0;
+    double scale = 0.0;  // fixed at the level's first linearisation
+    Roi roi;
+    bool have_roi = false;
+    Linearisation acc;  // the last accepted point's
+    bool have_acc = false;
+    RelativePose x_acc = x;
+    bool converged = false;
+    double last_step_in_h = 1e9;
+    for (int it = 0; it < gn.max_iterations[li] * 2; ++it) {
+      if (!have_roi) {
+        const GeometryTile gt = renderer.render_geometry(x);
+        ++r.render_calls;
+        ++r.tiles_rendered;
+        cv::Mat cov;
+        cv::extractChannel(gt.surface, cov, 3);
+        if (cv::countNonZero(cov) == 0) {
+          return empty_nominal(std::move(r), std::vector<double>(1, INFINITY), first);
+        }
+        roi = make_roi(cov > 0.5f, margin, reach);
+        have_roi = true;
+      }
+      Linearisation L;
+      ++r.render_calls;
+      ++r.tiles_rendered;
+      ++r.iterations;
+      if (!linearise(ctx, renderer, x, frame, roi, sigma, loss, scale, have_acc ? &acc.w : nullptr,
+                     &L)) {
+        return empty_nominal(std::move(r), std::vector<double>(1, INFINITY), first);
+      }
+      first = false;
+      if (scale == 0.0) scale = L.scale;
+      if (L.touches) {
+        // The pose moved the model to the ROI's edge: a new ROI (and cost) from here.
+        have_roi = false;
+        have_acc = false;
+        scale = 0.0;
+        x_acc = x;
+        continue;
+      }
+      if (have_acc && L.cost > acc.cost) {
+        lambda *= 10.0;
+        // No descent left, a coarse level at its resolution's floor, or a rejected step
+        // shorter than half a difference step (the rasterisation's noise floor): the
+        // minimum is here.
+        if (lambda > 1e6 || !last_level || last_step_in_h < 0.5) {
+          x = x_acc;
+          converged = true;
+          break;
+        }
+        Mat6 Mm = acc.A;
+        Mm.diagonal() += lambda * acc.A.diagonal();
+        Vec6 retry = Mm.ldlt().solve(-acc.g);
+        if (!retry.allFinite()) retry.setZero();
+        retry = retry.cwiseMax(-max_step).cwiseMin(max_step);
+        x = ctx.pivot.plus(x_acc, retry);
+        last_step_in_h = (retry.cwiseAbs().array() / h.array()).maxCoeff();
+        if ((retry.cwiseAbs().array() < gn.step_tolerance * h.array()).all()) {
+          x = x_acc;
+          converged = true;
+          break;
+        }
+        continue;
+      }
+      x_acc = x;
+      acc = std::move(L);
+      have_acc = true;
+      lambda = std::max(lambda * 0.1, 1e-7);
+      // The scale follows the residuals down as the fit converges (the next trial is
+      // compared at the same scale).
+      if (loss != Loss::kLeastSquares) {
+        scale = scale_of(acc, dc);
+        acc.scale = scale;
+        acc.cost = cost_of(acc, loss, scale, dc);
+      }
+      Mat6 Mm = acc.A;
+      Mm.diagonal() += lambda * acc.A.diagonal();
+      Vec6 step = Mm.ldlt().solve(-acc.g);
+      if (!step.allFinite()) step.setZero();
+      step = step.cwiseMax(-max_step).cwiseMin(max_step);
+      last_step_in_h = (step.cwiseAbs().array() / h.array()).maxCoeff();
+      const double tol = last_level ? gn.step_tolerance : gn.coarse_step_tolerance;
+      if ((step.cwiseAbs().array() < tol * h.array()).all()) {
+        converged = true;  // the step is below the tolerance: x_acc is the minimum
+        break;
+      }
+      x = ctx.pivot.plus(x_acc, step);
+    }
+    x = x_acc;
+    if (!have_acc) {
+      return failure(std::move(r), UpdateStatus::kLostTarget,
+                     "the direct search kept moving the tanker out of its region of interest");
+    }
+    if (!converged && last_level) {
+      r.final_score = acc.cost;
+      return failure(std::move(r), UpdateStatus::kIterationCap,
+                     "the direct search did not converge within " +
+                         std::to_string(2 * gn.max_iterations[li]) +
+                         " iterations at full resolution");
+    }
+    final_lin = std::move(acc);
+    final_roi = roi;
+    final_level = li;
+  }
+  const Linearisation& L = final_lin;
+  r.final_score = L.cost;
+  r.correlation = correlation(L.r + L.f, L.f);
+  double inl = 0.0;
+  for (Eigen::Index i = 0; i < L.r.size(); ++i) {
+    if (L.w(i) > 0.5f) inl += 1.0;
+  }
+  const double dof = std::max(1.0, L.wsum - kDof - L.p);
+  r.residual_sigma = std::sqrt(L.wrr / dof);
+  r.inlier_fraction = inl / std::max<Eigen::Index>(1, L.r.size());
+  const double sigma_r = std::max(r.residual_sigma, dc.min_residual_sigma);
+  Eigen::FullPivLU<Mat6> lu(L.A);
+  if (!lu.isInvertible()) {
+    return failure(std::move(r), UpdateStatus::kUnobservable,
+                   "J^T W J is singular at the final pose: the frame does not constrain every "
+                   "degree of freedom");
+  }
+  const Mat6 R = correlation_area(gn.blur_sigma_px.back()) * sigma_r * sigma_r * lu.inverse();
+  PoseRenderer& finest = *levels[final_level];
+  occlusion_of(L, final_roi, finest.downscale(), ctx.cfg.occlusion, &r);
+  r = finish(std::move(r), x, R, ctx.pivot, ctx.cfg, ctx.t_s);
+  if (!r.ok()) return r;
+  if (vision::occluded_fraction(r.unexplained_fraction, ctx.cfg.occlusion)) {
+    return failure(std::move(r), UpdateStatus::kOccluded,
+                   "the fitted model leaves " + std::to_string(100.0 * r.unexplained_fraction) +
+                       "% of the tanker's silhouette unexplained (> max_fraction " +
+                       std::to_string(100.0 * ctx.cfg.occlusion.max_fraction) +
+                       "%): an occluder, glare, or not this airframe");
+  }
+  if (dc.consider) {
+    r.measurement.B = consider_sensitivity(ctx, L, final_roi, finest, final_level, x);
+  }
+  return r;
+}
+
+}  // namespace prenav::update::detail
