@@ -108,7 +108,8 @@ int main(int argc, char** argv) {
   Vec6 sq = Vec6::Zero(), sum = Vec6::Zero();
   double nees_r = 0.0, nees_c = 0.0;
   int ok = 0, tried = 0;
-  std::vector<double> lat;
+  std::vector<double> lat, ren;
+  std::vector<int> iters;
   for (int k = first; k < static_cast<int>(data->images.size()) && k < first + count; ++k) {
     const io::ImageRecord& im = data->images[static_cast<std::size_t>(k)];
     const io::TruthRecord* tr = truth_at(*data, im.t_ns);
@@ -126,6 +127,8 @@ int main(int argc, char** argv) {
     const update::UpdateResult r =
         updater.update(start, P, undistort.apply(frame), io::to_s(im.t_ns));
     lat.push_back(1e3 * r.latency_s);
+    ren.push_back(1e3 * r.render_s);
+    iters.push_back(r.iterations);
     if (!r.ok()) {
       if (!quiet) {
         fmt::print("{:>4} {:>8.2f} {:>14} {}\n", k, io::to_s(im.t_ns),
@@ -153,11 +156,16 @@ int main(int argc, char** argv) {
           r.unexplained_fraction, r.iterations, 1e3 * r.latency_s);
     }
   }
-  std::sort(lat.begin(), lat.end());
-  const double med = lat.empty() ? NAN : lat[lat.size() / 2];
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? NAN : v[v.size() / 2];
+  };
+  const double med = median(lat);
+  std::vector<double> it_d(iters.begin(), iters.end());
   const Vec6 rms = ok > 0 ? Vec6((sq / ok).cwiseSqrt()) : Vec6::Constant(NAN);
   const Vec6 mean = ok > 0 ? Vec6(sum / ok) : Vec6::Constant(NAN);
-  fmt::print("accepted {} / {}; latency median {:.1f} ms\n", ok, tried, med);
+  fmt::print("accepted {} / {}; latency median {:.1f} ms (renderer {:.1f} ms), {:.0f} iterations\n",
+             ok, tried, med, median(ren), median(it_d));
   fmt::print("error RMS   x y z {:.4f} {:.4f} {:.4f} m, r p y {:.4f} {:.4f} {:.4f} deg\n", rms(0),
              rms(1), rms(2), rms(3) * kRadToDeg, rms(4) * kRadToDeg, rms(5) * kRadToDeg);
   fmt::print("error mean  x y z {:.4f} {:.4f} {:.4f} m, r p y {:.4f} {:.4f} {:.4f} deg\n", mean(0),

@@ -57,7 +57,7 @@ extern "C" void on_signal(int signo) {
 
 std::optional<std::string> find_default_scenario() {
   for (const std::string& d : prenav::apps::config_dirs()) {
-    const fs::path p = fs::path(d) / "scenarios" / "precontact_nav.yaml";
+    const fs::path p = fs::path(d) / "scenarios" / "precontact_nav_realistic.yaml";
     if (fs::exists(p)) return p.string();
   }
   return std::nullopt;
@@ -162,7 +162,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> merge_dirs;
   bool no_plots = false;
   std::string plot_script = std::string(PRENAV_SOURCE_DIR) + "/scripts/plot_sim.py";
-  app.add_option("config", config, "scenario YAML (default: config/scenarios/precontact_nav.yaml)");
+  app.add_option("config", config,
+                 "scenario YAML (default: config/scenarios/precontact_nav_realistic.yaml)");
   app.add_option("--runs", runs, "Monte Carlo runs (default: the scenario's, 30)")
       ->check(CLI::PositiveNumber);
   app.add_option("--seed", seed, "ensemble seed (default: the scenario's)")
@@ -213,10 +214,11 @@ int main(int argc, char** argv) {
   if (config.empty()) {
     const auto found = find_default_scenario();
     if (!found) {
-      fmt::print(stderr,
-                 "prenav_sim: no CONFIG given and no scenarios/precontact_nav.yaml in the "
-                 "config folders ($PRENAV_CONFIG_DIR, {}/config, {})\n",
-                 PRENAV_SOURCE_DIR, PRENAV_CONFIG_INSTALL_DIR);
+      fmt::print(
+          stderr,
+          "prenav_sim: no CONFIG given and no scenarios/precontact_nav_realistic.yaml in the "
+          "config folders ($PRENAV_CONFIG_DIR, {}/config, {})\n",
+          PRENAV_SOURCE_DIR, PRENAV_CONFIG_INSTALL_DIR);
       return kBadInput;
     }
     config = *found;

@@ -12,7 +12,11 @@ bias 0): the per-run means less what the calibration and scale consider paramete
 carry, sqrt(max(0, runmean^2 - (sigmaTot^2 - sigmaR^2))). The frame-to-frame part (within,
 lag1) is for reading: the filter's NIS tells whether R and the lead model carry it.
 
-Usage: measurement_errors.py OUT_DIR [--pose-bias] [--skip-s 5]
+A run with fewer than --min-measurements measurements after --skip-s did not track (it lost
+the tanker, or never acquired it): it says nothing about the tracking errors, is left out and
+named.
+
+Usage: measurement_errors.py OUT_DIR [--pose-bias] [--skip-s 5] [--min-measurements 10]
 """
 import argparse
 import csv
@@ -44,7 +48,7 @@ def read_runs(out_dir, skip_s):
             sr = [float(r[col["meas_sigma_R_" + a]]) for a in AXES]
             st = [float(r[col["meas_sigma_" + a]]) for a in AXES]
             samples.append((e, sr, st))
-        runs.append(samples)
+        runs.append((os.path.basename(path), samples))
     return runs
 
 
@@ -54,8 +58,14 @@ def main():
     ap.add_argument("--pose-bias", action="store_true")
     ap.add_argument("--skip-s", type=float, default=5.0,
                     help="leave out the first seconds of each run (acquisition)")
+    ap.add_argument("--min-measurements", type=int, default=10,
+                    help="leave out runs with fewer measurements (runs that did not track)")
     a = ap.parse_args()
-    runs = [r for r in read_runs(a.out_dir, a.skip_s) if len(r) >= 2]
+    all_runs = read_runs(a.out_dir, a.skip_s)
+    for name, r in all_runs:
+        if len(r) < max(2, a.min_measurements):
+            print(f"left out {name}: {len(r)} measurement(s) after the first {a.skip_s:g} s")
+    runs = [r for _, r in all_runs if len(r) >= max(2, a.min_measurements)]
     if not runs:
         sys.exit("no measurements")
     n = sum(len(r) for r in runs)

@@ -62,6 +62,9 @@ sensor:
       metric:
         metric: ssd
         blur_sigma_px: 1.0
+    truth:                  # the tanker moves as the filter's lead model says it may
+      motion:               # (static, it left the NIS at 1.1-1.4); the frames are
+        lead: true          # still the prediction's own renders: same-model
     jitter:                 # section 4.2: small airframe motion in the truth images
       sigma_position_m: [0.01, 0.01, 0.01]
       sigma_attitude_deg: [0.02, 0.02, 0.02]

@@ -1,5 +1,8 @@
 # Thesis section 4.2 Monte Carlo scenario; see include/prenav/sim/scenario.hpp for every key.
-# Thesis 4.2.1.1 (figures 4.19-4.22).
+# Thesis 4.2.1.1 (figures 4.19-4.22) on frames the prediction did not draw (issue 12): the
+# truth block below (sim/truth_frames.hpp) with every effect on at the magnitudes a
+# calibrated programme would have (README, "Frames we did not draw"); the estimate starts
+# off the truth by a draw from P0 (Table 4.2).
 scenario:
   name: precontact_nav_realistic
   description: "pre-contact, straight and level, H764-G, image update 1 Hz, frames the prediction did not draw"
@@ -43,8 +46,8 @@ filter:
     # scripts/measurement_errors.py --pose-bias: the per-run means less what the calibration
     # and scale terms carry; camera axes x right, y down, z along the boresight). The
     # frame-to-frame part is left to R and the lead model: carried here too it made the NIS 3.8.
-    pose_bias_sigma_m: [0.031, 0.077, 0.099]
-    pose_bias_sigma_deg: [0.148, 0.085, 0.077]
+    pose_bias_sigma_m: [0.034, 0.097, 0.103]
+    pose_bias_sigma_deg: [0.176, 0.083, 0.080]
     pose_bias_tau_s: 600
   initial_uncertainty:      # Table 4.2
     position_m: 5.0
@@ -75,7 +78,12 @@ sensor:
       far_m: 500.0
       max_tiles: 16
     update:
-      search: direct
+      search: direct          # update/image_update.hpp: photometric model, robust weights
+      gauss_newton:           # its levels: the finest at half resolution, 4x faster than full
+        downscales: [8, 4, 2] # (the white error grows, the systematic ones dominate)
+        max_iterations: [8, 6, 8]
+        blur_sigma_px: [2.0, 1.5, 1.0]
+        prealign_min_sigma_m: 0.5   # silhouette pre-alignment and multi-start from 0.5 m up
     truth:
       airframe:
         scale_sigma: 0.003

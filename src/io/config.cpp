@@ -316,6 +316,12 @@ Eigen::VectorXd ConfigNode::get_vector(const std::string& key, int n) const {
   return out;
 }
 
+Eigen::VectorXd ConfigNode::get_vector(const std::string& key) const {
+  const YAML::Node v = value(key);
+  if (!v.IsSequence() || v.size() == 0) fail(key, "expected a sequence of numbers");
+  return get_vector(key, static_cast<int>(v.size()));
+}
+
 Eigen::Vector3d ConfigNode::get_vec3(const std::string& key) const { return get_vector(key, 3); }
 
 std::vector<std::string> ConfigNode::get_string_list(const std::string& key) const {

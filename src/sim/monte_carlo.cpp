@@ -108,8 +108,9 @@ class TruthTables {
       lc.tau_vx_s = f.tau_vx_s;
       lc.psd_vy_m2_per_s3 = f.psd_vy_m2_per_s3;
       lc.psd_vz_m2_per_s3 = f.psd_vz_m2_per_s3;
-      lc.sigma_roll_rad = f.sigma_roll_rad;
-      lc.tau_roll_s = f.tau_roll_s;
+      lc.sigma_roll_rad =
+          std::isnan(m.lead_roll_sigma_rad) ? f.sigma_roll_rad : m.lead_roll_sigma_rad;
+      lc.tau_roll_s = std::isnan(m.lead_roll_tau_s) ? f.tau_roll_s : m.lead_roll_tau_s;
       lc.sigma_pitch_rad = f.sigma_pitch_rad;
       lc.tau_pitch_s = f.tau_pitch_s;
       lc.g_m_per_s2 = f.g_m_per_s2;
@@ -186,7 +187,7 @@ class SensorRig {
       : measurer_(nav::make_image_measurer(navigator_image_config(s.image),
                                            std::make_shared<const render::Mesh>(predicted))) {
     const ImageSensorConfig& c = s.image;
-    if (c.truth.enabled) {
+    if (c.truth.draws_frames()) {
       truth_frames_ =
           std::make_unique<TruthFrames>(c.truth, c.renderer, truth, s.formation.geometry);
       return;

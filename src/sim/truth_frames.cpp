@@ -31,6 +31,19 @@ bool TruthOpticsConfig::any() const {
 
 // ---- configuration ---------------------------------------------------------------------------
 
+bool TruthConfig::draws_frames() const {
+  const TruthIrConfig ir0;
+  const TruthSensorConfig s0;
+  const bool ir_any = ir.temperature_sigma > 0.0 || ir.engine_sigma > 0.0 ||
+                      ir.sun_gradient != 0.0 || ir.gamma != ir0.gamma || ir.gamma_sigma > 0.0;
+  const bool sensor_any = sensor.supersample != s0.supersample || sensor.blur_sigma_px > 0.0 ||
+                          sensor.noise_sigma > 0.0 || sensor.fixed_gain_sigma > 0.0 ||
+                          sensor.fixed_offset_sigma > 0.0 || sensor.gain_drift_sigma > 0.0 ||
+                          sensor.offset_drift_sigma > 0.0 || sensor.agc || sensor.dead_pixels > 0;
+  return enabled && (!model_path.empty() || !exclude_parts.empty() || airframe.any() || ir_any ||
+                     sensor_any || optics.any() || background.enabled);
+}
+
 TruthConfig read_truth_config(const io::ConfigNode& node, const std::string& base_dir) {
   TruthConfig c;
   c.enabled = true;
@@ -123,6 +136,14 @@ TruthConfig read_truth_config(const io::ConfigNode& node, const std::string& bas
     const io::ConfigNode m = node.child("motion");
     TruthMotionConfig& v = c.motion;
     v.lead = m.get_bool_or("lead", false);
+    if (m.has("lead_roll_sigma_deg") != m.has("lead_roll_tau_s")) {
+      m.fail(m.has("lead_roll_sigma_deg") ? "lead_roll_sigma_deg" : "lead_roll_tau_s",
+             "give lead_roll_sigma_deg and lead_roll_tau_s together");
+    }
+    if (m.has("lead_roll_sigma_deg")) {
+      v.lead_roll_sigma_rad = m.get_in_range("lead_roll_sigma_deg", 0.0, 45.0) * kDegToRad;
+      v.lead_roll_tau_s = m.get_positive("lead_roll_tau_s");
+    }
     dynamics::WanderConfig& w = v.receiver;
     const geo::Vec3 ps = m.get_vec3_or("receiver_position_sigma_m", geo::Vec3::Zero());
     const geo::Vec3 as = m.get_vec3_or("receiver_attitude_sigma_deg", geo::Vec3::Zero());

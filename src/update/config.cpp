@@ -76,6 +76,22 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
       gn.max_iterations.assign(levels, 6);
       gn.blur_sigma_px.assign(levels, 1.0);
     }
+    if (g.has("downscales")) {
+      // Explicit levels, coarse to fine (the finest need not be full resolution).
+      if (g.has("levels")) g.fail("downscales", "give levels or downscales, not both");
+      const Eigen::VectorXd d = g.get_vector("downscales");
+      if (d.size() < 1 || d.size() > 5) g.fail("downscales", "1 to 5 levels");
+      gn.downscales.clear();
+      for (int l = 0; l < d.size(); ++l) {
+        if (d(l) != std::floor(d(l)) || d(l) < 1 || d(l) > 16) {
+          g.fail("downscales", "every downscale must be an integer 1..16");
+        }
+        if (l > 0 && !(d(l) < d(l - 1))) g.fail("downscales", "must decrease, coarse to fine");
+        gn.downscales.push_back(static_cast<int>(d(l)));
+      }
+      gn.max_iterations.assign(gn.downscales.size(), 6);
+      gn.blur_sigma_px.assign(gn.downscales.size(), 1.0);
+    }
     if (g.has("blur_sigma_px")) {
       const Eigen::VectorXd b =
           g.get_vector("blur_sigma_px", static_cast<int>(gn.downscales.size()));

@@ -17,9 +17,9 @@
 // silhouette (where the blurred edge still has a gradient) q is the normalised-convolution
 // average of the nearby surface points. One render per iteration instead of 13.
 //
-// Robust weights: Huber on the coarse levels (convex), Tukey's biweight on the finest, with
-// the scale from the MAD of the informative pixels' residuals, so clouds at an edge, parts
-// the model lacks and occluders stop pulling the pose.
+// Robust weights: Huber (convex, bounded influence) with the scale from the MAD of the
+// informative pixels' residuals, so clouds at an edge, parts the model lacks and occluders
+// pull the pose far less than their squared residuals would (DirectConfig::loss).
 //
 // R = k sigma_r^2 (J^T W J - J^T W P (P^T W P)^-1 P^T W J)^-1: the weighted residual and the
 // photometric parameters P marginalised (the Schur complement), k the blur's correlation
@@ -45,10 +45,13 @@ namespace prenav::update::detail {
 namespace {
 
 using MatX = Eigen::MatrixXd;
+using VecXf = Eigen::VectorXf;
 using VecX = Eigen::VectorXd;
 using Loss = DirectConfig::Loss;
 
 constexpr int kMaxGroups = 4;
+// A rejected step shorter than this many difference steps is the rasterisation's floor.
+constexpr double kFloorSteps = 0.5;
 
 // rho(r) / scale^2 and the IRLS weight of a residual in scale units.
 double loss_rho(Loss loss, double t, const DirectConfig& c) {
@@ -92,40 +95,53 @@ double robust_scale(std::vector<double>& abs_values) {
   return 1.4826 * *mid;
 }
 
-// The compared region of one level: fixed while the level iterates, so costs compare.
+// The compared region of one level, fixed while the level iterates so costs compare: the
+// rect (the model's box grown by the margin), the blurs' support around it, and the pixels
+// of the rect that enter the fit - every pixel within reach of an edge of the model (the
+// edges move with the pose: they carry its information) and one pixel in kGrid x kGrid of
+// the rest, standing for the kGrid^2 around it (they carry the photometric parameters).
+constexpr int kGrid = 3;
+// The band's slack (the level's pixels): the ROI is rebuilt once the accepted steps have
+// moved the model's image by more than this since it was made.
+constexpr double kSlackPx = 2.0;
+
 struct Roi {
-  cv::Rect rect;  // in the level's pixels
-  cv::Rect ext;   // rect grown by the blur's reach (the blurs' support)
+  cv::Rect rect;         // in the level's pixels
+  cv::Rect ext;          // rect grown by the blur's reach (the blurs' support)
+  std::vector<int> idx;  // the selected pixels, row-major indices into rect
+  VecXf mult;            // how many pixels each stands for (1, or kGrid^2)
 };
 
 using MatXf = Eigen::MatrixXf;
-using VecXf = Eigen::VectorXf;
 
-// Everything one pose's render gives the search (one linearisation). Pixels are the rect's,
-// row by row.
+// Everything one pose's render gives the search (one linearisation), over the ROI's pixels.
 struct Linearisation {
   int p = 0;             // photometric parameters
   MatXf M;               // n x (6 + p): the pose Jacobian (pivot coordinates), the basis
   VecXf f;               // the blurred frame
   VecX theta;            // the fitted photometric parameters
   VecXf r;               // residual m - f
-  VecXf w;               // robust weights
-  VecXf valid;           // 1, or 0 near an articulated part (render::kArticulatedGroup)
+  VecXf w;               // robust weights (times the pixels' multiplicity)
+  VecXf valid;           // multiplicity, or 0 near an articulated part
   VecXf gx, gy;          // model gradient (levels per pixel)
+  cv::Mat model;         // the fitted model over the rect (CV_32F)
   cv::Mat coverage;      // the model's coverage in rect (CV_8U, 255 covered)
   double scale = 1.0;    // the robust scale used (levels)
-  double cost = 0.0;     // sum rho(r / scale) scale^2
+  double cost = 0.0;     // sum mult rho(r / scale) scale^2
   double wrr = 0.0;      // sum w r^2
   double wsum = 0.0;     // sum w
   bool touches = false;  // the model reaches the edge of rect: the ROI must grow
   int silhouette_px = 0;
+  Eigen::AlignedBox3f box_L;  // the lead-frame box of the surface points seen
   // The normal equations (Schur complement over the photometric parameters) and gradient.
   Mat6 A = Mat6::Zero();
   Vec6 g = Vec6::Zero();
   MatX CinvBt;  // (P^T W P)^-1 P^T W J, p x 6
 };
 
-Roi make_roi(const cv::Mat& coverage, int margin_px, int reach_px) {
+// The ROI of a render (its 8-bit image and coverage mask) for a level.
+Roi make_roi(const cv::Mat& image, const cv::Mat& coverage, int margin_px, int reach_px,
+             double sigma) {
   const cv::Rect box = cv::boundingRect(coverage);
   const cv::Rect tile(0, 0, coverage.cols, coverage.rows);
   Roi roi;
@@ -135,24 +151,53 @@ Roi make_roi(const cv::Mat& coverage, int margin_px, int reach_px) {
   roi.ext = cv::Rect(roi.rect.x - reach_px, roi.rect.y - reach_px, roi.rect.width + 2 * reach_px,
                      roi.rect.height + 2 * reach_px) &
             tile;
+  // Edges: where the render changes between neighbours (silhouette, parts against parts),
+  // grown by the blur's reach and the margin the pose may move within the level.
+  cv::Mat edges;
+  cv::morphologyEx(image(roi.rect), edges, cv::MORPH_GRADIENT, cv::Mat());
+  edges = edges > 0;
+  // The blurred edge's gradient reaches 3 sigma (a pixel for the Scharr kernel).
+  const int band = static_cast<int>(std::ceil(3.0 * sigma + 1.0 + kSlackPx));
+  cv::dilate(edges, edges,
+             cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * band + 1, 2 * band + 1)));
+  const int w = roi.rect.width;
+  std::vector<float> mult;
+  roi.idx.reserve(static_cast<std::size_t>(roi.rect.area()));
+  for (int y = 0; y < roi.rect.height; ++y) {
+    const std::uint8_t* e = edges.ptr<std::uint8_t>(y);
+    for (int x = 0; x < w; ++x) {
+      if (e[x] != 0) {
+        roi.idx.push_back(y * w + x);
+        mult.push_back(1.0f);
+      } else if (y % kGrid == kGrid / 2 && x % kGrid == kGrid / 2) {
+        roi.idx.push_back(y * w + x);
+        mult.push_back(static_cast<float>(kGrid * kGrid));
+      }
+    }
+  }
+  roi.mult = Eigen::Map<const VecXf>(mult.data(), static_cast<Eigen::Index>(mult.size()));
   return roi;
 }
 
-// A CV_32F image of ext's size, blurred, cropped to rect, copied into column `col` of M.
-void append_column(const cv::Mat& img_ext, const Roi& roi, double sigma, MatXf* M, int col) {
+// A CV_32F image of ext's size, blurred and cropped to rect.
+cv::Mat blurred_in_rect(const cv::Mat& img_ext, const Roi& roi, double sigma) {
   cv::Mat b;
   if (sigma > 0.0) {
     cv::GaussianBlur(img_ext, b, cv::Size(), sigma, sigma, cv::BORDER_REPLICATE);
   } else {
     b = img_ext;
   }
-  const cv::Mat crop =
-      b(cv::Rect(roi.rect.x - roi.ext.x, roi.rect.y - roi.ext.y, roi.rect.width, roi.rect.height));
+  return b(
+      cv::Rect(roi.rect.x - roi.ext.x, roi.rect.y - roi.ext.y, roi.rect.width, roi.rect.height));
+}
+
+// A rect-sized float image at the ROI's pixels.
+void gather(const cv::Mat& img, const Roi& roi, float* out) {
+  CV_Assert(img.type() == CV_32F && img.size() == roi.rect.size());
   const int w = roi.rect.width;
-  float* dst = M->col(col).data();
-  for (int y = 0; y < crop.rows; ++y) {
-    const float* row = crop.ptr<float>(y);
-    std::copy(row, row + w, dst + static_cast<std::ptrdiff_t>(y) * w);
+  for (std::size_t k = 0; k < roi.idx.size(); ++k) {
+    const int i = roi.idx[k];
+    out[k] = img.ptr<float>(i / w)[i % w];
   }
 }
 
@@ -187,23 +232,23 @@ double scale_of(const Linearisation& L, const DirectConfig& dc) {
   return std::max(dc.min_scale, robust_scale(abs_r));
 }
 
-// sum rho(r / scale) scale^2 over the valid pixels.
+// sum mult rho(r / scale) scale^2 over the valid pixels.
 double cost_of(const Linearisation& L, Loss loss, double scale, const DirectConfig& dc) {
   double c = 0.0;
   for (Eigen::Index i = 0; i < L.r.size(); ++i) {
-    if (L.valid(i) > 0.0f) c += loss_rho(loss, L.r(i) / scale, dc);
+    if (L.valid(i) > 0.0f) c += L.valid(i) * loss_rho(loss, L.r(i) / scale, dc);
   }
   return c * scale * scale;
 }
 
 // The photometric fit at fixed geometry, `passes` of IRLS from the weights in L->w: theta,
-// r, gradient, scale, weights.
-void fit_photometric(Linearisation* L, const Roi& roi, Loss loss, double fixed_scale, int passes,
-                     const DirectConfig& dc) {
-  const int n = static_cast<int>(L->f.size());
+// the model over the rect, r, gradient, scale, weights.
+void fit_photometric(Linearisation* L, const Roi& roi, const std::vector<cv::Mat>& basis, Loss loss,
+                     double fixed_scale, int passes, const DirectConfig& dc) {
+  const auto n = static_cast<Eigen::Index>(L->f.size());
   const int p = L->p;
-  cv::Mat m_img(roi.rect.height, roi.rect.width, CV_32F), gx, gy;
   MatXf Z(n, p + 1);
+  cv::Mat gx, gy;
   for (int pass = 0; pass < passes; ++pass) {
     const VecXf sw = L->w.cwiseSqrt();
     Z.leftCols(p) = sw.asDiagonal() * L->M.rightCols(p);
@@ -213,37 +258,35 @@ void fit_photometric(Linearisation* L, const Roi& roi, Loss loss, double fixed_s
     C.diagonal().array() += 1e-9 * std::max(1.0, C.diagonal().maxCoeff());
     L->theta = C.ldlt().solve(H.col(p).head(p));
     L->r = L->M.rightCols(p) * L->theta.cast<float>() - L->f;
-    // The model's gradient (Scharr, levels per pixel): the informative pixels and J.
-    Eigen::Map<VecXf>(m_img.ptr<float>(), n) = L->r + L->f;
-    cv::Scharr(m_img, gx, CV_32F, 1, 0, 1.0 / 32.0, 0.0, cv::BORDER_REPLICATE);
-    cv::Scharr(m_img, gy, CV_32F, 0, 1, 1.0 / 32.0, 0.0, cv::BORDER_REPLICATE);
-    L->gx = Eigen::Map<const VecXf>(gx.ptr<float>(), n);
-    L->gy = Eigen::Map<const VecXf>(gy.ptr<float>(), n);
+    // The model over the rect and its gradient (Scharr, levels per pixel).
+    L->model = cv::Mat::zeros(roi.rect.size(), CV_32F);
+    for (int k = 0; k < p; ++k)
+      cv::scaleAdd(basis[static_cast<std::size_t>(k)], L->theta(k), L->model, L->model);
+    cv::Scharr(L->model, gx, CV_32F, 1, 0, 1.0 / 32.0, 0.0, cv::BORDER_REPLICATE);
+    cv::Scharr(L->model, gy, CV_32F, 0, 1, 1.0 / 32.0, 0.0, cv::BORDER_REPLICATE);
+    gather(gx, roi, L->gx.data());
+    gather(gy, roi, L->gy.data());
     L->scale = fixed_scale > 0.0 ? fixed_scale : scale_of(*L, dc);
-    for (int i = 0; i < n; ++i) {
+    for (Eigen::Index i = 0; i < n; ++i) {
       L->w(i) = L->valid(i) * static_cast<float>(loss_weight(loss, L->r(i) / L->scale, dc));
     }
   }
   L->cost = cost_of(*L, loss, L->scale, dc);
 }
 
-// One render at x: the basis, the photometric fit, the pose Jacobian and the normal
-// equations. False when the model is not in the tile at all. `w0`: starting weights of the
-// photometric fit (the last linearisation's on this ROI), or null.
-bool linearise(const Context& ctx, PoseRenderer& renderer, const RelativePose& x,
-               const cv::Mat& frame_blur, const Roi& roi, double sigma, Loss loss,
-               double fixed_scale, const VecXf* w0, Linearisation* L) {
+// One render at x (gt, its coverage mask): the basis, the photometric fit, the pose Jacobian
+// and the normal equations. `w0`: starting weights of the photometric fit (the last
+// linearisation's on this ROI), or null.
+void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativePose& x,
+               const GeometryTile& gt, const cv::Mat& cov_mask, const cv::Mat& frame_blur,
+               const Roi& roi, double sigma, Loss loss, double fixed_scale, const VecXf* w0,
+               Linearisation* L) {
   const DirectConfig& dc = ctx.cfg.direct;
-  const GeometryTile gt = renderer.render_geometry(x);
-  cv::Mat cov_full;
-  cv::extractChannel(gt.surface, cov_full, 3);
-  const cv::Mat cov_mask = cov_full > 0.5f;
-  if (cv::countNonZero(cov_mask) == 0) return false;
   const cv::Mat surf = gt.surface(roi.ext);
   const cv::Mat groups = gt.groups(roi.ext);
   cv::Mat cov;
   cv::extractChannel(surf, cov, 3);
-  const int n = roi.rect.area();
+  const auto n = static_cast<Eigen::Index>(roi.idx.size());
 
   // Temperature groups with enough pixels get their own gain and offset; the others join
   // the airframe's (group 0), or the largest group when the airframe is not in view.
@@ -271,10 +314,7 @@ bool linearise(const Context& ctx, PoseRenderer& renderer, const RelativePose& x
       if (std::find(kept.begin(), kept.end(), target[g]) == kept.end()) kept.push_back(target[g]);
     }
   }
-  const int n_bg = dc.background_plane ? 3 : 1;
-  L->p = 2 * static_cast<int>(kept.size()) + n_bg;
-  L->M.resize(n, kDof + L->p);
-  int col = kDof;
+  std::vector<cv::Mat> basis;
   for (int t : kept) {
     cv::Mat e = cv::Mat::zeros(roi.ext.size(), CV_32F), ind = e.clone();
     for (int g = 0; g < kMaxGroups; ++g) {
@@ -284,11 +324,11 @@ bool linearise(const Context& ctx, PoseRenderer& renderer, const RelativePose& x
       e += gf;
       ind.setTo(1.0f, g8[g] > 0);
     }
-    append_column(e, roi, sigma, &L->M, col++);
-    append_column(ind, roi, sigma, &L->M, col++);
+    basis.push_back(blurred_in_rect(e, roi, sigma));
+    basis.push_back(blurred_in_rect(ind, roi, sigma));
   }
   const cv::Mat bg = 1.0f - cov;
-  append_column(bg, roi, sigma, &L->M, col++);
+  basis.push_back(blurred_in_rect(bg, roi, sigma));
   if (dc.background_plane) {
     // Centred, unit-range coordinates keep the normal equations conditioned.
     const float cu = 0.5f * static_cast<float>(renderer.tile_size().width - 1);
@@ -305,41 +345,53 @@ bool linearise(const Context& ctx, PoseRenderer& renderer, const RelativePose& x
         pv[xx] = b[xx] * vy;
       }
     }
-    append_column(bu, roi, sigma, &L->M, col++);
-    append_column(bv, roi, sigma, &L->M, col++);
+    basis.push_back(blurred_in_rect(bu, roi, sigma));
+    basis.push_back(blurred_in_rect(bv, roi, sigma));
+  }
+  L->p = static_cast<int>(basis.size());
+  L->M.resize(n, kDof + L->p);
+  for (int k = 0; k < L->p; ++k) {
+    gather(basis[static_cast<std::size_t>(k)], roi, L->M.col(kDof + k).data());
   }
   L->f.resize(n);
-  {
-    const cv::Mat fr = frame_blur(roi.rect);
-    for (int y = 0; y < fr.rows; ++y) {
-      const float* row = fr.ptr<float>(y);
-      std::copy(row, row + fr.cols, L->f.data() + static_cast<std::ptrdiff_t>(y) * fr.cols);
-    }
-  }
+  gather(frame_blur(roi.rect), roi, L->f.data());
+  L->gx.resize(n);
+  L->gy.resize(n);
   const cv::Rect in_ext(roi.rect.x - roi.ext.x, roi.rect.y - roi.ext.y, roi.rect.width,
                         roi.rect.height);
-  L->valid = VecXf::Ones(n);
+  L->valid = roi.mult;
   if (any_articulated) {
     cv::Mat moving = g8[art] > 0;
     const int rp = static_cast<int>(std::ceil(2.0 * sigma)) + 1;
     cv::dilate(moving, moving,
                cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * rp + 1, 2 * rp + 1)));
     const cv::Mat mv = moving(in_ext);
-    for (int y = 0; y < mv.rows; ++y) {
-      const std::uint8_t* row = mv.ptr<std::uint8_t>(y);
-      for (int xx = 0; xx < mv.cols; ++xx) {
-        if (row[xx] != 0) L->valid(static_cast<Eigen::Index>(y) * mv.cols + xx) = 0.0f;
-      }
+    const int w = roi.rect.width;
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const int i = roi.idx[static_cast<std::size_t>(k)];
+      if (mv.ptr<std::uint8_t>(i / w)[i % w] != 0) L->valid(k) = 0.0f;
     }
     L->coverage = (cov(in_ext) > 0.5f) & (mv == 0);
   } else {
     L->coverage = cov(in_ext) > 0.5f;
   }
   L->silhouette_px = cv::countNonZero(L->coverage);
+  {
+    std::array<cv::Mat, 4> ch;
+    cv::split(gt.surface, ch.data());
+    Eigen::Vector3f lo, hi;
+    for (int k = 0; k < 3; ++k) {
+      double a = 0.0, b = 0.0;
+      cv::minMaxLoc(ch[static_cast<std::size_t>(k)], &a, &b, nullptr, nullptr, cov_mask);
+      lo(k) = static_cast<float>(a);
+      hi(k) = static_cast<float>(b);
+    }
+    L->box_L = Eigen::AlignedBox3f(lo, hi);
+  }
   // The model touching the rect's edge (where the tile does not end) means the ROI is stale.
   {
     const cv::Rect box = cv::boundingRect(cov_mask);
-    const cv::Rect tile(0, 0, cov_full.cols, cov_full.rows);
+    const cv::Rect tile(0, 0, cov_mask.cols, cov_mask.rows);
     L->touches = (box.x <= roi.rect.x && roi.rect.x > 0) ||
                  (box.y <= roi.rect.y && roi.rect.y > 0) ||
                  (box.br().x >= roi.rect.br().x && roi.rect.br().x < tile.width) ||
@@ -348,11 +400,11 @@ bool linearise(const Context& ctx, PoseRenderer& renderer, const RelativePose& x
 
   // Photometric fit: from the last weights on this ROI one pass does; from scratch three.
   if (w0 != nullptr && w0->size() == n) {
-    L->w = w0->cwiseProduct(L->valid);
-    fit_photometric(L, roi, loss, fixed_scale, 1, dc);
+    L->w = w0->cwiseMin(L->valid);
+    fit_photometric(L, roi, basis, loss, fixed_scale, 1, dc);
   } else {
     L->w = L->valid;
-    fit_photometric(L, roi, loss, fixed_scale, loss == Loss::kLeastSquares ? 1 : 3, dc);
+    fit_photometric(L, roi, basis, loss, fixed_scale, loss == Loss::kLeastSquares ? 1 : 3, dc);
   }
 
   // The surface point near every pixel: normalised convolution of the covered points over
@@ -373,33 +425,30 @@ bool linearise(const Context& ctx, PoseRenderer& renderer, const RelativePose& x
   const auto fx = static_cast<float>(cam.fx), fy = static_cast<float>(cam.fy);
   const int w = roi.rect.width;
   L->M.leftCols<kDof>().setZero();
-  for (int y = 0; y < roi.rect.height; ++y) {
-    const float* cbr = cb.ptr<float>(y + in_ext.y) + in_ext.x;
-    const float* q0 = qb[0].ptr<float>(y + in_ext.y) + in_ext.x;
-    const float* q1 = qb[1].ptr<float>(y + in_ext.y) + in_ext.x;
-    const float* q2 = qb[2].ptr<float>(y + in_ext.y) + in_ext.x;
-    for (int xx = 0; xx < w; ++xx) {
-      const Eigen::Index i = static_cast<Eigen::Index>(y) * w + xx;
-      if (!(cbr[xx] > 1e-3f) || L->w(i) == 0.0f) continue;
-      const float gxi = L->gx(i), gyi = L->gy(i);
-      if (gxi == 0.0f && gyi == 0.0f) continue;
-      const float ic = 1.0f / cbr[xx];
-      const Eigen::Vector3f q(q0[xx] * ic, q1[xx] * ic, q2[xx] * ic);
-      const Eigen::Vector3f pc = s_c + C * q;
-      if (!(pc.z() > 1e-3f)) continue;
-      const float iz = 1.0f / pc.z();
-      const Eigen::Vector3f dm_dpc(gxi * fx * iz, gyi * fy * iz,
-                                   -(gxi * fx * pc.x() + gyi * fy * pc.y()) * iz * iz);
-      // The image content moves by du: at a fixed pixel the model changes by -grad m . du.
-      const Eigen::Vector3f lever = C * (q - piv);
-      const Eigen::Vector3f jr = lever.cross(dm_dpc);
-      L->M(i, 0) = -dm_dpc.x();
-      L->M(i, 1) = -dm_dpc.y();
-      L->M(i, 2) = -dm_dpc.z();
-      L->M(i, 3) = -jr.x();
-      L->M(i, 4) = -jr.y();
-      L->M(i, 5) = -jr.z();
-    }
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const int i = roi.idx[static_cast<std::size_t>(k)];
+    const int ey = i / w + in_ext.y, ex = i % w + in_ext.x;
+    const float cbv = cb.ptr<float>(ey)[ex];
+    if (!(cbv > 1e-3f) || L->w(k) == 0.0f) continue;
+    const float gxi = L->gx(k), gyi = L->gy(k);
+    if (gxi == 0.0f && gyi == 0.0f) continue;
+    const float ic = 1.0f / cbv;
+    const Eigen::Vector3f q(qb[0].ptr<float>(ey)[ex] * ic, qb[1].ptr<float>(ey)[ex] * ic,
+                            qb[2].ptr<float>(ey)[ex] * ic);
+    const Eigen::Vector3f pc = s_c + C * q;
+    if (!(pc.z() > 1e-3f)) continue;
+    const float iz = 1.0f / pc.z();
+    const Eigen::Vector3f dm_dpc(gxi * fx * iz, gyi * fy * iz,
+                                 -(gxi * fx * pc.x() + gyi * fy * pc.y()) * iz * iz);
+    // The image content moves by du: at a fixed pixel the model changes by -grad m . du.
+    const Eigen::Vector3f lever = C * (q - piv);
+    const Eigen::Vector3f jr = lever.cross(dm_dpc);
+    L->M(k, 0) = -dm_dpc.x();
+    L->M(k, 1) = -dm_dpc.y();
+    L->M(k, 2) = -dm_dpc.z();
+    L->M(k, 3) = -jr.x();
+    L->M(k, 4) = -jr.y();
+    L->M(k, 5) = -jr.z();
   }
   // Normal equations with the photometric parameters marginalised (Schur complement), all
   // from one symmetric product of sqrt(w) [J P r].
@@ -419,7 +468,6 @@ bool linearise(const Context& ctx, PoseRenderer& renderer, const RelativePose& x
   L->g = H.col(kDof + p).head<kDof>() - L->CinvBt.transpose() * H.col(kDof + p).segment(kDof, p);
   L->wrr = H(kDof + p, kDof + p);
   L->wsum = static_cast<double>(L->w.sum());
-  return true;
 }
 
 // The pose change (pivot coordinates) whose model change J delta best matches y (levels per
@@ -450,19 +498,20 @@ geo::Mat6xC consider_sensitivity(const Context& ctx, const Linearisation& L, con
       !ctx.direct_maps->distortion_px[level_index].empty()) {
     dist = &ctx.direct_maps->distortion_px[level_index];
   }
-  for (int i = 0; i < n; ++i) {
+  for (int k = 0; k < n; ++k) {
+    const int i = roi.idx[static_cast<std::size_t>(k)];
     const int u = roi.rect.x + i % w;
     const int v = roi.rect.y + i / w;
     // A frame displaced by d reads f(u) = m(u - d) = m - grad m . d; the fit follows with
     // J delta = -grad m . d, and that delta is the measurement's error.
-    yf(i) = -(L.gx(i) * static_cast<float>(u - cam.cx) + L.gy(i) * static_cast<float>(v - cam.cy));
-    yx(i) = -L.gx(i) / ds;  // per full-resolution pixel of principal point
-    yy(i) = -L.gy(i) / ds;
+    yf(k) = -(L.gx(k) * static_cast<float>(u - cam.cx) + L.gy(k) * static_cast<float>(v - cam.cy));
+    yx(k) = -L.gx(k) / ds;  // per full-resolution pixel of principal point
+    yy(k) = -L.gy(k) / ds;
     if (dist != nullptr) {
       const cv::Vec2f d = dist->at<cv::Vec2f>(v, u);
-      yd(i) = -(L.gx(i) * d[0] + L.gy(i) * d[1]);  // per unit fraction of the distortion
+      yd(k) = -(L.gx(k) * d[0] + L.gy(k) * d[1]);  // per unit fraction of the distortion
     } else {
-      yd(i) = 0.0f;
+      yd(k) = 0.0f;
     }
   }
   B.col(geo::cx::kFocal) = T * solve_displacement(L, A, yf);
@@ -480,15 +529,28 @@ geo::Mat6xC consider_sensitivity(const Context& ctx, const Linearisation& L, con
   return B;
 }
 
+// How far (the level's pixels) the image of the box's corners moves from pose a to pose b.
+double image_motion(const render::CameraIntrinsics& cam, const Eigen::AlignedBox3f& box,
+                    const RelativePose& a, const RelativePose& b) {
+  double m = 0.0;
+  for (int c = 0; c < 8; ++c) {
+    const geo::Vec3 q = box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c)).cast<double>();
+    const geo::Vec3 pa = a.s_c + a.C_L_c * q, pb = b.s_c + b.C_L_c * q;
+    if (!(pa.z() > 1e-3) || !(pb.z() > 1e-3)) return 1e9;
+    m = std::max(m, (cam.project(pa) - cam.project(pb)).norm());
+  }
+  return m;
+}
+
 // The occlusion check on the fitted model: pixels inside the silhouette (one pixel in from
 // its edge) that the fit leaves more than residual_level off, opened by min_width_px.
 // Outside the silhouette lies the sky, whose clouds the fit does not model and the pose does
 // not depend on; inside, a per-group photometric fit explains any temperature mismatch of
 // a whole class of parts, so what is left is an occluder (or a different airframe).
-void occlusion_of(const Linearisation& L, const Roi& roi, int downscale,
+void occlusion_of(const Linearisation& L, const Roi& roi, const cv::Mat& frame_blur, int downscale,
                   const vision::OcclusionConfig& oc, UpdateResult* r) {
-  cv::Mat res(roi.rect.height, roi.rect.width, CV_32F);
-  Eigen::Map<VecXf>(res.ptr<float>(), L.r.size()) = L.r.cwiseAbs();
+  cv::Mat res;
+  cv::absdiff(L.model, frame_blur(roi.rect), res);
   cv::Mat inside;
   cv::erode(L.coverage, inside, cv::Mat());
   cv::Mat out = (res > oc.residual_level) & inside;
@@ -502,13 +564,16 @@ void occlusion_of(const Linearisation& L, const Roi& roi, int downscale,
                                                 : std::numeric_limits<double>::infinity();
 }
 
-double correlation(const VecXf& af, const VecXf& bf) {
-  const VecX a = af.cast<double>(), b = bf.cast<double>();
-  const double ma = a.mean(), mb = b.mean();
-  const double saa = (a.array() - ma).square().sum();
-  const double sbb = (b.array() - mb).square().sum();
-  if (!(saa > 0.0) || !(sbb > 0.0)) return 0.0;
-  return ((a.array() - ma) * (b.array() - mb)).sum() / std::sqrt(saa * sbb);
+// The normalised correlation of the fitted model and the frame over the rect.
+double correlation(const cv::Mat& model, const cv::Mat& frame) {
+  cv::Mat a, b;
+  model.convertTo(a, CV_64F);
+  frame.convertTo(b, CV_64F);
+  cv::Scalar ma, sa, mb, sb;
+  cv::meanStdDev(a, ma, sa);
+  cv::meanStdDev(b, mb, sb);
+  if (!(sa[0] > 0.0) || !(sb[0] > 0.0)) return 0.0;
+  return cv::mean((a - ma[0]).mul(b - mb[0]))[0] / (sa[0] * sb[0]);
 }
 
 }  // namespace
@@ -528,6 +593,7 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
   const std::size_t start = gauss_newton_start_level(gn, ctx.P, levels);
   Linearisation final_lin;
   Roi final_roi;
+  cv::Mat final_frame;
   std::size_t final_level = 0;
   bool first = true;
   for (std::size_t li = start; li < levels.size(); ++li) {
@@ -557,27 +623,27 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
     RelativePose x_acc = x;
     bool converged = false;
     double last_step_in_h = 1e9;
+    double moved_px = 0.0;  // the model's image motion since the ROI was made
     for (int it = 0; it < gn.max_iterations[li] * 2; ++it) {
-      if (!have_roi) {
-        const GeometryTile gt = renderer.render_geometry(x);
-        ++r.render_calls;
-        ++r.tiles_rendered;
-        cv::Mat cov;
-        cv::extractChannel(gt.surface, cov, 3);
-        if (cv::countNonZero(cov) == 0) {
-          return empty_nominal(std::move(r), std::vector<double>(1, INFINITY), first);
-        }
-        roi = make_roi(cov > 0.5f, margin, reach);
-        have_roi = true;
-      }
-      Linearisation L;
+      const Clock render_clock;
+      const GeometryTile gt = renderer.render_geometry(x);
+      r.render_s += render_clock.seconds();
       ++r.render_calls;
       ++r.tiles_rendered;
       ++r.iterations;
-      if (!linearise(ctx, renderer, x, frame, roi, sigma, loss, scale, have_acc ? &acc.w : nullptr,
-                     &L)) {
+      cv::Mat cov;
+      cv::extractChannel(gt.surface, cov, 3);
+      const cv::Mat cov_mask = cov > 0.5f;
+      if (cv::countNonZero(cov_mask) == 0) {
         return empty_nominal(std::move(r), std::vector<double>(1, INFINITY), first);
       }
+      if (!have_roi) {
+        roi = make_roi(gt.image, cov_mask, margin, reach, sigma);
+        have_roi = true;
+      }
+      Linearisation L;
+      linearise(ctx, renderer, x, gt, cov_mask, frame, roi, sigma, loss, scale,
+                have_acc ? &acc.w : nullptr, &L);
       first = false;
       if (scale == 0.0) scale = L.scale;
       if (L.touches) {
@@ -585,6 +651,7 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
         have_roi = false;
         have_acc = false;
         scale = 0.0;
+        moved_px = 0.0;
         x_acc = x;
         continue;
       }
@@ -593,7 +660,7 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
         // No descent left, a coarse level at its resolution's floor, or a rejected step
         // shorter than half a difference step (the rasterisation's noise floor): the
         // minimum is here.
-        if (lambda > 1e6 || !last_level || last_step_in_h < 0.5) {
+        if (lambda > 1e6 || !last_level || last_step_in_h < kFloorSteps) {
           x = x_acc;
           converged = true;
           break;
@@ -635,6 +702,13 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
         break;
       }
       x = ctx.pivot.plus(x_acc, step);
+      // Past the band's slack the edges may leave it: a new ROI at the next render.
+      moved_px += image_motion(renderer.tile_camera(), acc.box_L, x_acc, x);
+      if (moved_px > kSlackPx) {
+        have_roi = false;
+        have_acc = false;
+        moved_px = 0.0;
+      }
     }
     x = x_acc;
     if (!have_acc) {
@@ -651,17 +725,19 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
     final_lin = std::move(acc);
     final_roi = roi;
     final_level = li;
+    final_frame = frame;
   }
   const Linearisation& L = final_lin;
   r.final_score = L.cost;
-  r.correlation = correlation(L.r + L.f, L.f);
-  double inl = 0.0;
+  r.correlation = correlation(L.model, final_frame(final_roi.rect));
+  double inl = 0.0, all = 0.0;
   for (Eigen::Index i = 0; i < L.r.size(); ++i) {
-    if (L.w(i) > 0.5f) inl += 1.0;
+    all += final_roi.mult(i);
+    if (L.w(i) > 0.5f * final_roi.mult(i)) inl += final_roi.mult(i);
   }
   const double dof = std::max(1.0, L.wsum - kDof - L.p);
   r.residual_sigma = std::sqrt(L.wrr / dof);
-  r.inlier_fraction = inl / std::max<Eigen::Index>(1, L.r.size());
+  r.inlier_fraction = inl / std::max(1.0, all);
   const double sigma_r = std::max(r.residual_sigma, dc.min_residual_sigma);
   Eigen::FullPivLU<Mat6> lu(L.A);
   if (!lu.isInvertible()) {
@@ -671,7 +747,7 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
   }
   const Mat6 R = correlation_area(gn.blur_sigma_px.back()) * sigma_r * sigma_r * lu.inverse();
   PoseRenderer& finest = *levels[final_level];
-  occlusion_of(L, final_roi, finest.downscale(), ctx.cfg.occlusion, &r);
+  occlusion_of(L, final_roi, final_frame, finest.downscale(), ctx.cfg.occlusion, &r);
   r = finish(std::move(r), x, R, ctx.pivot, ctx.cfg, ctx.t_s);
   if (!r.ok()) return r;
   if (vision::occluded_fraction(r.unexplained_fraction, ctx.cfg.occlusion)) {

@@ -268,6 +268,62 @@ TEST(BatchRenderer, BackFaceCullingOfTheClosedAssetChangesNothingVisible) {
   std::printf("culled vs unculled: %d of %d lit pixels differ\n", cv::countNonZero(diff), lit);
 }
 
+// Geometry outputs (what the direct image update builds its Jacobian and photometric fit
+// from): every covered pixel's lead-frame point projects back onto that pixel (within the
+// interpolation of a triangle's interior: 0.5 px plus the depth precision), its coverage is
+// exactly where the image is lit, each pixel's emission sits in the one channel of its
+// vertex group, and the image does not change with the extra outputs.
+TEST(BatchRenderer, GeometryOutputsProjectBackAndSplitTheEmissionByGroup) {
+  RendererConfig c = small_config();
+  c.geometry_outputs = true;
+  c.max_tiles = 2;
+  BatchRenderer r(c, tanker());
+  const geo::RelativePose pose = nominal_pose();
+  const Atlas& atlas = r.render({pose, pose});
+  ASSERT_TRUE(atlas.has_geometry_outputs());
+  const cv::Mat image = atlas.tile(1).clone();
+  const cv::Mat surface = atlas.surface(1).clone();
+  const cv::Mat groups = atlas.groups(1).clone();
+  ASSERT_EQ(surface.type(), CV_32FC4);
+  ASSERT_EQ(groups.type(), CV_8UC4);
+  // The image of the same pose from a renderer without them.
+  const cv::Mat plain = renderer().render({pose}).tile(0).clone();
+  EXPECT_EQ(cv::countNonZero(image != plain), 0);
+  const CameraIntrinsics cam = c.tile_camera();
+  int covered = 0, far = 0;
+  for (int y = 0; y < image.rows; ++y) {
+    for (int x = 0; x < image.cols; ++x) {
+      const cv::Vec4f s = surface.at<cv::Vec4f>(y, x);
+      const cv::Vec4b g = groups.at<cv::Vec4b>(y, x);
+      const bool lit = image.at<std::uint8_t>(y, x) > 0;
+      ASSERT_EQ(s[3] > 0.5f, lit) << x << "," << y;
+      int channels = 0, value = 0;
+      for (int k = 0; k < 4; ++k) {
+        if (g[k] > 0) {
+          ++channels;
+          value = g[k];
+        }
+      }
+      if (!lit) {
+        EXPECT_EQ(channels, 0) << x << "," << y;
+        continue;
+      }
+      ++covered;
+      EXPECT_EQ(channels, 1) << x << "," << y;
+      EXPECT_EQ(value, image.at<std::uint8_t>(y, x)) << x << "," << y;
+      const geo::Vec3 p_c = pose.C_L_c * geo::Vec3(s[0], s[1], s[2]) + pose.s_c;
+      const Eigen::Vector2d uv = cam.project(p_c);
+      if ((uv - Eigen::Vector2d(x, y)).cwiseAbs().maxCoeff() > 0.75) ++far;
+    }
+  }
+  EXPECT_GT(covered, 1000);
+  EXPECT_EQ(far, 0) << "of " << covered << " covered pixels";
+  // Each group present in the mesh shows up (airframe, warm engine parts, exhaust, boom).
+  std::array<cv::Mat, 4> ch;
+  cv::split(groups, ch.data());
+  for (int k = 0; k < 4; ++k) EXPECT_GT(cv::countNonZero(ch[static_cast<std::size_t>(k)]), 0) << k;
+}
+
 TEST(BatchRenderer, TilesAreViewsIntoTheAtlas) {
   const Atlas& atlas = renderer().render(scattered_poses(3));
   ASSERT_EQ(atlas.tile_count(), 3);

@@ -1,14 +1,20 @@
-// The simulator on the navigator (issue 13) reproduces the simulator before it bit for bit:
+// The simulator on the navigator (issue 13) reproduces the simulator before it:
 // test/data/golden/precontact_nav_run_0000.csv is run 0 of the shipped precontact_nav as
 // prenav_sim wrote it at commit afc93f4 (that scenario and model sidecar are frozen beside it),
 // before the navigator existed (its own loop of filter, monitor, frame history and image update).
-// Every number of every row must come out the same but the measured latency.
+// Every status of every row must come out the same, every number the same to rounding.
 //
-// Bit for bit holds where the renderer (llvmpipe's JIT) and OpenCV's dispatched kernels give
-// the bits they gave on the machine the file was made on (an x86-64 with AVX-512). A
-// fingerprint of those primitives - one rendered tile, blurred and area-resized - tells: on a
-// machine where it differs the comparison proves nothing about the refactor and is skipped,
-// saying so.
+// The image search turns one pixel rounded the other way into a step of its pattern, so the
+// comparison needs the pixels the golden machine (an x86-64 with AVX-512) made: the renderer
+// (llvmpipe's JIT) and OpenCV's dispatched kernels, filters and reductions alike. A
+// fingerprint of those primitives tells; on a machine where it differs the comparison proves
+// nothing about the refactor and is skipped, saying so (with OpenCV's SIMD dispatch turned off,
+// numbers moved by up to 5 mm). What the fingerprint leaves out - glibc's libm picks FMA or
+// plain code by the CPU, the compiler may contract differently - moves the last bits only: with
+// the non-FMA libm (GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA,-AVX512F) the largest difference
+// of any number was 3e-10 m (NEES 8e-8). The tolerances below are those times 1e3: far below
+// any change of behaviour (the search's own steps are 1e-4 m and above), wide enough for
+// rounding. Bit-for-bit agreement is recorded as a test property.
 #include <prenav/eval/run_log.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/render/model.hpp>
@@ -27,7 +33,7 @@ namespace prenav::sim {
 namespace {
 
 // The fingerprint on the machine that made the golden file (see below).
-constexpr std::uint64_t kGoldenMachineFingerprint = 0x8e745c0628a5392eULL;
+constexpr std::uint64_t kGoldenMachineFingerprint = 0xfd0690987cdaf939ULL;
 
 std::uint64_t primitives_fingerprint(const Scenario& s) {
   render::RendererConfig rc = s.image.renderer;
@@ -41,14 +47,38 @@ std::uint64_t primitives_fingerprint(const Scenario& s) {
   tile.convertTo(blurred, CV_32F);
   cv::GaussianBlur(blurred, blurred, cv::Size(), 1.0, 1.0);
   cv::resize(blurred, small, cv::Size(tile.cols / 4, tile.rows / 4), 0, 0, cv::INTER_AREA);
-  return vision::frame_hash(tile) ^ (vision::frame_hash(small) * 31u);
+  // Reductions: their SIMD width sets the order of the sums.
+  cv::Scalar mean;
+  cv::Scalar stddev;
+  cv::meanStdDev(blurred, mean, stddev);
+  const double sums[] = {mean[0], stddev[0], blurred.dot(blurred), cv::norm(blurred),
+                         cv::sum(small)[0]};
+  std::uint64_t h = vision::frame_hash(tile) ^ (vision::frame_hash(small) * 31u);
+  for (double v : sums) {
+    std::uint64_t bits = 0;
+    std::memcpy(&bits, &v, sizeof bits);
+    h = h * 1099511628211ULL ^ bits;
+  }
+  return h;
 }
 
 bool same_double(double a, double b) {
   return std::memcmp(&a, &b, sizeof a) == 0 || (std::isnan(a) && std::isnan(b));
 }
 
-TEST(SimParity, RunZeroOfPrecontactNavIsTheSimulatorsBeforeTheNavigatorBitForBit) {
+// a and b the same to rounding: both NaN, or within abs_tol + rel_tol |b| (see the top).
+::testing::AssertionResult close(double a, double b, double abs_tol, double rel_tol,
+                                 const std::string& what) {
+  if ((std::isnan(a) && std::isnan(b)) || std::abs(a - b) <= abs_tol + rel_tol * std::abs(b)) {
+    return ::testing::AssertionSuccess();
+  }
+  return ::testing::AssertionFailure() << what << ": " << a << " here, " << b << " golden";
+}
+constexpr double kTolM = 1e-7;    // position, residual, sigma [m]
+constexpr double kTolDeg = 1e-7;  // attitude [deg]
+constexpr double kRelTol = 1e-7;  // NEES, NIS, and every number relative to its size
+
+TEST(SimParity, RunZeroOfPrecontactNavIsTheSimulatorsBeforeTheNavigator) {
   const Scenario s =
       read_scenario(std::string(PRENAV_SOURCE_DIR) + "/test/data/golden/precontact_nav.yaml",
                     {std::string(PRENAV_SOURCE_DIR) + "/config"});
@@ -64,27 +94,41 @@ TEST(SimParity, RunZeroOfPrecontactNavIsTheSimulatorsBeforeTheNavigatorBitForBit
   const eval::RunResult run = MonteCarlo(s).run(0);
   EXPECT_EQ(run.run_seed, golden.run_seed);
   ASSERT_EQ(run.samples.size(), golden.samples.size());
+  std::size_t bit_exact = 0;
   for (std::size_t k = 0; k < run.samples.size(); ++k) {
     const eval::RunSample& a = run.samples[k];
     const eval::RunSample& b = golden.samples[k];
-    const std::string where = "row " + std::to_string(k);
-    EXPECT_TRUE(same_double(a.t_s, b.t_s)) << where;
+    const std::string at = "row " + std::to_string(k) + " ";
+    bool exact =
+        same_double(a.t_s, b.t_s) && same_double(a.nees, b.nees) && same_double(a.nis, b.nis);
+    EXPECT_TRUE(same_double(a.t_s, b.t_s)) << at << "t";
     for (int i = 0; i < 3; ++i) {
-      EXPECT_TRUE(same_double(a.est_p_W_m(i), b.est_p_W_m(i))) << where << " est " << i;
-      EXPECT_TRUE(same_double(a.truth_p_W_m(i), b.truth_p_W_m(i))) << where << " truth " << i;
-      EXPECT_TRUE(same_double(a.est_rpy_deg(i), b.est_rpy_deg(i))) << where << " rpy " << i;
-      EXPECT_TRUE(same_double(a.err_p_W_m(i), b.err_p_W_m(i))) << where << " err " << i;
-      EXPECT_TRUE(same_double(a.sigma_p_W_m(i), b.sigma_p_W_m(i))) << where << " sigma " << i;
-      EXPECT_TRUE(same_double(a.err_att_W_deg(i), b.err_att_W_deg(i))) << where << " att " << i;
-      EXPECT_TRUE(same_double(a.sigma_att_W_deg(i), b.sigma_att_W_deg(i))) << where;
-      EXPECT_TRUE(same_double(a.res_p_n_m(i), b.res_p_n_m(i))) << where;
-      EXPECT_TRUE(same_double(a.res_rpy_deg(i), b.res_rpy_deg(i))) << where;
+      const std::string ax = "[" + std::to_string(i) + "]";
+      // Truth does not go through the estimator: bit for bit on any machine with this libm.
+      EXPECT_TRUE(close(a.truth_p_W_m(i), b.truth_p_W_m(i), kTolM, kRelTol, at + "truth" + ax));
+      EXPECT_TRUE(close(a.est_p_W_m(i), b.est_p_W_m(i), kTolM, kRelTol, at + "est" + ax));
+      EXPECT_TRUE(close(a.est_rpy_deg(i), b.est_rpy_deg(i), kTolDeg, kRelTol, at + "rpy" + ax));
+      EXPECT_TRUE(close(a.err_p_W_m(i), b.err_p_W_m(i), kTolM, kRelTol, at + "err" + ax));
+      EXPECT_TRUE(close(a.sigma_p_W_m(i), b.sigma_p_W_m(i), kTolM, kRelTol, at + "sigma" + ax));
+      EXPECT_TRUE(
+          close(a.err_att_W_deg(i), b.err_att_W_deg(i), kTolDeg, kRelTol, at + "att err" + ax));
+      EXPECT_TRUE(close(a.sigma_att_W_deg(i), b.sigma_att_W_deg(i), kTolDeg, kRelTol,
+                        at + "att sigma" + ax));
+      EXPECT_TRUE(close(a.res_p_n_m(i), b.res_p_n_m(i), kTolM, kRelTol, at + "res" + ax));
+      EXPECT_TRUE(close(a.res_rpy_deg(i), b.res_rpy_deg(i), kTolDeg, kRelTol, at + "res rpy" + ax));
+      exact = exact && same_double(a.est_p_W_m(i), b.est_p_W_m(i)) &&
+              same_double(a.sigma_p_W_m(i), b.sigma_p_W_m(i)) &&
+              same_double(a.est_rpy_deg(i), b.est_rpy_deg(i)) &&
+              same_double(a.sigma_att_W_deg(i), b.sigma_att_W_deg(i));
     }
-    EXPECT_TRUE(same_double(a.nees, b.nees)) << where;
-    EXPECT_TRUE(same_double(a.nis, b.nis)) << where;
-    EXPECT_EQ(a.status, b.status) << where;
-    EXPECT_EQ(a.fault, b.fault) << where;
+    EXPECT_TRUE(close(a.nees, b.nees, 0.0, kRelTol, at + "NEES"));
+    EXPECT_TRUE(close(a.nis, b.nis, 0.0, kRelTol, at + "NIS"));
+    EXPECT_EQ(a.status, b.status) << at;
+    EXPECT_EQ(a.fault, b.fault) << at;
+    if (exact) ++bit_exact;
   }
+  RecordProperty("bit_exact_rows",
+                 std::to_string(bit_exact) + " of " + std::to_string(run.samples.size()));
 }
 
 }  // namespace

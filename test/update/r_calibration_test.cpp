@@ -40,9 +40,8 @@ struct Calibration {
 // from one to the next), each predicted with an error drawn from the tracking prior it is
 // given (3 cm / 0.05 deg, the sim's steady state order), fixed seed.
 Calibration calibrate(const geo::RelativePose& base, int n, std::uint64_t seed,
-                      double noise_fraction = 0.0) {
+                      double noise_fraction = 0.0, const UpdateConfig& cfg = UpdateConfig{}) {
   std::mt19937_64 rng(seed);
-  UpdateConfig cfg;
   ImageUpdater updater(cfg, rig().pyramid->levels());
   geo::Vec6 sigma_prior;
   sigma_prior << 0.03, 0.03, 0.03, 0.05 * kDegToRad, 0.05 * kDegToRad, 0.05 * kDegToRad;
@@ -112,6 +111,41 @@ TEST(RCalibration, NormalisedErrorsHaveUnitVarianceOnAverage) {
   }
   EXPECT_GT(pooled, 6.0 - 3.0 * 0.32);
   EXPECT_LT(pooled, 6.0 + 3.0 * 0.32);
+}
+
+// The direct search's R, the same way: its residual sigma is in 8-bit levels of the blurred
+// frame and its floor (DirectConfig::min_residual_sigma) the rasterisation's edge error of a
+// noise-free match; sensor noise of 2 and 5 levels must be carried by the residual term.
+// Five cases (pre-contact noise-free, 2 and 5 levels; contact noise-free and 5 levels), 30
+// updates each: the same bands as above (pooled over 150 draws: sd sqrt(12 / 150) = 0.28).
+TEST(RCalibration, DirectSearchNormalisedErrorsHaveUnitVarianceOnAverage) {
+  UpdateConfig cfg;
+  cfg.search = SearchKind::kDirect;
+  const struct {
+    bool contact;
+    double noise_levels;
+  } cases[] = {{false, 0.0}, {false, 2.0}, {false, 5.0}, {true, 0.0}, {true, 5.0}};
+  double pooled = 0.0;
+  int k = 0;
+  for (const auto& cs : cases) {
+    const geo::RelativePose base =
+        cs.contact ? testing::contact_pose() : testing::precontact_pose();
+    const Calibration c = calibrate(base, 30, 17 + k, cs.noise_levels / 255.0, cfg);
+    ASSERT_GE(c.n, 27) << k;
+    std::printf(
+        "direct case %d (%s, noise %.0f): mean chi2 %.2f over %d; var(e/sigma) %.2f %.2f %.2f "
+        "%.2f %.2f %.2f; rms %.4f %.4f %.4f m %.4f %.4f %.4f deg\n",
+        k, cs.contact ? "contact" : "pre-contact", cs.noise_levels, c.mean_chi2, c.n,
+        c.var_normalised(0), c.var_normalised(1), c.var_normalised(2), c.var_normalised(3),
+        c.var_normalised(4), c.var_normalised(5), c.rms_error(0), c.rms_error(1), c.rms_error(2),
+        c.rms_error(3) / kDegToRad, c.rms_error(4) / kDegToRad, c.rms_error(5) / kDegToRad);
+    EXPECT_GT(c.mean_chi2, 3.0) << k;
+    EXPECT_LT(c.mean_chi2, 12.0) << k;
+    pooled += c.mean_chi2 / 5.0;
+    ++k;
+  }
+  EXPECT_GT(pooled, 6.0 - 3.0 * 0.28);
+  EXPECT_LT(pooled, 6.0 + 3.0 * 0.28);
 }
 
 }  // namespace

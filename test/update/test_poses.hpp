@@ -81,7 +81,9 @@ inline TankerRig& tanker_rig() {
     config.camera = test_camera();
     config.near_m = 1.0;
     config.far_m = 500.0;
-    rig->pyramid = std::make_unique<RendererPyramid>(config, rig->mesh, std::vector<int>{1, 2, 4});
+    config.geometry_outputs = true;  // the direct search's (the others ignore them)
+    rig->pyramid =
+        std::make_unique<RendererPyramid>(config, rig->mesh, std::vector<int>{1, 2, 4, 8});
     return rig;
   }();
   return *r;

@@ -47,9 +47,12 @@ struct LeadMotionConfig {
   double sigma_pitch_rad = 0.3 * 3.14159265358979323846 / 180.0;
   double tau_pitch_s = 10.0;
   double g_m_per_s2 = 9.80665;
-  double bandwidth_rad_per_s = 2.0;  // no motion above this (an airframe's bandwidth)
-  double span_s = 120.0;             // the random walks wander like one over this span
-  int components = 24;               // sinusoids per process
+  // No motion above this. The lead model's random walks have their increments at every
+  // frequency; a band limit of b keeps about 1 - 2 / (pi b dt) of a dt-step's increment
+  // variance, so the NIS can check Q at dt = 1 s only with b well above 1 / dt.
+  double bandwidth_rad_per_s = 20.0;
+  double span_s = 120.0;  // the random walks wander like one over this span
+  int components = 24;    // sinusoids per process
 };
 
 class PerturbedFlight : public RigidTrajectory {

@@ -96,6 +96,8 @@ class ConfigNode {
   }
   /// A sequence of exactly n numbers ([1, 2, 3]).
   Eigen::VectorXd get_vector(const std::string& key, int n) const;
+  /// A sequence of numbers of any length (at least one).
+  Eigen::VectorXd get_vector(const std::string& key) const;
   Eigen::Vector3d get_vec3(const std::string& key) const;
   /// A sequence of words ([a, b]).
   std::vector<std::string> get_string_list(const std::string& key) const;

@@ -58,6 +58,8 @@
 //       cloud_evolve_s: 30
 //     motion:                    # relative motion (dynamics/perturbed_flight.hpp)
 //       lead: true               #   the tanker moves with the filter's lead model statistics
+//       lead_roll_sigma_deg: 0.5 #   ... but for its roll, when given (with lead_roll_tau_s):
+//       lead_roll_tau_s: 10      #   a turn's model widens roll to hold the bank
 //       receiver_position_sigma_m: [0.5, 0.3, 0.3]
 //       receiver_position_tau_s: 8
 //       receiver_attitude_sigma_deg: [0.5, 0.5, 0.5]
@@ -74,6 +76,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <limits>
 #include <memory>
 #include <random>
 #include <string>
@@ -148,6 +151,10 @@ struct TruthBackgroundConfig {
 
 struct TruthMotionConfig {
   bool lead = false;
+  // The tanker's roll statistics when they differ from the filter's lead model (a turn, where
+  // the model's roll spread is widened to hold the bank); NaN: the filter's.
+  double lead_roll_sigma_rad = std::numeric_limits<double>::quiet_NaN();
+  double lead_roll_tau_s = std::numeric_limits<double>::quiet_NaN();
   dynamics::WanderConfig receiver;
   bool any() const { return lead || receiver.any(); }
 };
@@ -162,6 +169,9 @@ struct TruthConfig {
   TruthOpticsConfig optics;
   TruthBackgroundConfig background;
   TruthMotionConfig motion;
+  /// Whether the frames differ from the prediction's own renders (anything but motion set):
+  /// else the simulator renders them with the prediction's renderer, as without a truth block.
+  bool draws_frames() const;
 };
 
 /// Read a `truth` mapping (see above); model paths relative to `base_dir`. ConfigError with

@@ -152,10 +152,12 @@ struct GaussNewtonConfig {
 // acquisition are GaussNewtonConfig's).
 struct DirectConfig {
   enum class Loss { kLeastSquares, kHuber, kTukey };
-  // Coarse levels always use Huber (convex: the basin stays wide); the finest level uses this.
-  // Tukey's biweight gives zero weight to residuals beyond tukey_c scale units, so a cloud at
-  // an edge or a part the model lacks stops pulling the pose at all.
-  Loss loss = Loss::kTukey;
+  // The finest level's loss (the coarse levels use Huber unless least squares is asked for:
+  // convex, so the basin stays wide). Tukey's biweight gives zero weight to residuals beyond
+  // tukey_c scale units; near convergence on a noise-free frame that includes the edges still
+  // a fraction of a pixel off, which carry the pose: the search stalls 5-10 mm short
+  // (test/update/r_calibration_test.cpp), so Huber is the default.
+  Loss loss = Loss::kHuber;
   double huber_k = 1.345;  // scale units (95% efficiency under Gaussian noise)
   double tukey_c = 4.685;  // scale units (95% efficiency)
   // The scale of the residuals is 1.4826 MAD over the informative pixels (model gradient
@@ -164,13 +166,17 @@ struct DirectConfig {
   double informative_gradient = 2.0;
   double min_scale = 1.0;  // 8-bit levels: the scale's floor (a noise-free synthetic frame)
   // R = k sigma_r^2 (J^T W J)_schur^-1 with sigma_r the weighted residual RMS, at least this
-  // (8-bit levels): the rasterisation's edge error, calibrated like min_residual_sigma.
-  double min_residual_sigma = 3.0;
+  // (8-bit levels): what a noise-free synthetic match leaves out of its residual - the
+  // renderer's aliased edges, the 4-6 mm and 0.005-0.01 deg of such a match. Calibrated like
+  // min_residual_sigma (test/update/r_calibration_test.cpp: pooled mean e^T R^-1 e 6.7 over
+  // five cases; 3 levels gave 15).
+  double min_residual_sigma = 6.0;
   bool group_gains = true;       // one gain and offset per temperature group (else one)
   bool background_plane = true;  // the sky as a plane in the image (else a constant)
   int min_group_px = 30;         // a smaller group joins the airframe's (level pixels)
-  // The pixels compared: the model's bounding box at the level's start, grown by the blur's
-  // reach and this margin (full-resolution pixels) for the search's moves.
+  // The pixels compared: the model's bounding box when the level starts, grown by the blur's
+  // reach and this margin (full-resolution pixels) for the search's moves; within it every
+  // pixel near an edge of the model and a 3 x 3 grid of the rest.
   int roi_margin_px = 24;
   bool consider = true;  // fill RelativePoseMeasurement::B (filter.consider)
 };
@@ -239,6 +245,7 @@ struct UpdateResult {
   int tiles_rendered = 0;                    // poses rendered
   int iterations = 0;
   double latency_s = 0.0;    // wall time of the whole update
+  double render_s = 0.0;     // of it, in the renderer (direct search; 0 for the others)
   double final_score = 0.0;  // metric of the best render against the frame
   double correlation = 0.0;  // normalised correlation of it (ssd, gradient; direct: of the fit)
   double residual_sigma = std::numeric_limits<double>::quiet_NaN();   // direct: 8-bit levels
