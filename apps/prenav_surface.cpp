@@ -6,10 +6,15 @@
 // pitch, yaw of the lead about its body axes through the mid-fuselage pivot of the image
 // update. Writes CSV (feet and degrees, the thesis's units) and, through
 // scripts/plot_surface.py, PNG line plots and heat maps.
+//
+// The tanker, camera and update settings: the project's KC-135R and the 320x256 test camera by
+// default; --scenario takes a scenario's (its image sensor's model, camera and update, its
+// formation's boom), --model another tanker's sidecar (its boom and rotation pivot with it).
 #include <prenav/dynamics/formation.hpp>
 #include <prenav/geo/units.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/render/batch_renderer.hpp>
+#include <prenav/sim/scenario.hpp>
 #include <prenav/update/image_update.hpp>
 #include <prenav/vision/metrics.hpp>
 
@@ -17,6 +22,7 @@
 #include <fmt/core.h>
 #include <fmt/ostream.h>
 
+#include "cli.hpp"
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -124,6 +130,8 @@ int main(int argc, char** argv) {
   CLI::App app{
       "prenav_surface: image-metric cost surfaces about the truth pose (thesis section 4.1)"};
   std::string config_path;
+  std::string scenario_path;
+  std::string model_arg;
   std::string out_dir = "surfaces";
   std::string metric_arg = "all";
   std::string pair_arg;
@@ -133,6 +141,13 @@ int main(int argc, char** argv) {
   bool thesis_figures = false, no_plot = false;
   app.add_option("--config", config_path,
                  "update config (YAML with an 'update' mapping; its metric settings are used)");
+  app.add_option("--scenario", scenario_path,
+                 "a scenario YAML: its image sensor's model, camera and update settings and its "
+                 "formation's boom")
+      ->excludes("--config");
+  app.add_option("--model", model_arg,
+                 "a tanker model sidecar (default: assets/kc135r.yaml, or the scenario's): its "
+                 "boom places the camera, its rotation pivot turns the renders");
   app.add_option("--out", out_dir, "output folder for CSV and PNG files");
   app.add_option("--metric", metric_arg, "ssd | gradient | gradient_threshold | all");
   app.add_option("--pair", pair_arg,
@@ -218,23 +233,48 @@ int main(int argc, char** argv) {
     }
 
     prenav::update::UpdateConfig ucfg;
-    if (!config_path.empty()) {
-      const auto root = prenav::io::ConfigNode::load_file(config_path);
-      ucfg = prenav::update::UpdateConfig::from_config(root.child("update"));
-      root.finish();  // an update file: any other top-level key is a mistake
-    }
-    fs::create_directories(out_dir);
-
     prenav::render::RendererConfig rcfg;
     rcfg.camera.fx = rcfg.camera.fy = 300.0;  // the test camera: 320x256, 56 deg wide
     rcfg.camera.cx = 159.5;
     rcfg.camera.cy = 127.5;
     rcfg.camera.width = 320;
     rcfg.camera.height = 256;
-    const prenav::render::Mesh mesh =
-        prenav::render::load_model(std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
+    std::string model_path = std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml";
+    prenav::dynamics::FormationGeometry formation;
+    if (!config_path.empty()) {
+      const auto root = prenav::io::ConfigNode::load_file(config_path);
+      ucfg = prenav::update::UpdateConfig::from_config(root.child("update"));
+      root.finish();  // an update file: any other top-level key is a mistake
+    }
+    if (!scenario_path.empty()) {
+      const prenav::sim::Scenario sc =
+          prenav::sim::read_scenario(scenario_path, prenav::apps::config_dirs());
+      if (sc.image.model_path.empty()) {
+        throw UsageError("--scenario: " + scenario_path + " has no image sensor");
+      }
+      ucfg = sc.image.update;
+      rcfg.camera = sc.image.renderer.camera;
+      model_path = sc.image.model_path;
+      formation = sc.formation.geometry;
+    }
+    if (!model_arg.empty()) {
+      model_path = model_arg;
+      const prenav::render::ModelFormation mf = prenav::render::read_model_formation(model_path);
+      if (mf.boom_pivot_L_m) formation.boom_pivot_L_m = *mf.boom_pivot_L_m;
+      if (mf.boom_length_m) formation.boom_length_m = *mf.boom_length_m;
+      if (mf.boom_elevation_deg) formation.boom_elevation_rad = *mf.boom_elevation_deg * kDegToRad;
+    } else if (scenario_path.empty()) {
+      formation = prenav::dynamics::FormationGeometry{};
+    }
+    const prenav::render::Mesh mesh = prenav::render::load_model(model_path);
+    const Vec3 pivot = ucfg.rotation_pivot_L_m.value_or(mesh.rotation_pivot_L_m.cast<double>());
+    try {
+      fs::create_directories(out_dir);
+    } catch (const std::exception& e) {
+      throw UsageError("--out: cannot create '" + out_dir + "': " + e.what());
+    }
     prenav::render::BatchRenderer renderer(rcfg, mesh);
-    const Vec3 nozzle = prenav::dynamics::FormationGeometry{}.nozzle_L_m();
+    const Vec3 nozzle = formation.nozzle_L_m();
 
     for (const Job& job : jobs) {
       const RelativePose truth = camera_pose(
@@ -252,7 +292,7 @@ int main(int argc, char** argv) {
           for (int i = 0; i < steps; ++i) {
             Vec3 t = Vec3::Zero(), phi = Vec3::Zero();
             apply(d, sweep_value(d, i, steps, range_ft, range_deg), t, phi);
-            poses.push_back(perturbed(truth, t, phi, ucfg.rotation_pivot_L_m));
+            poses.push_back(perturbed(truth, t, phi, pivot));
           }
         }
         const std::vector<double> s = scorer.score(poses);
@@ -273,7 +313,7 @@ int main(int argc, char** argv) {
             Vec3 t = Vec3::Zero(), phi = Vec3::Zero();
             apply(a, sweep_value(a, i, steps, range_ft, range_deg), t, phi);
             apply(b, sweep_value(b, j, steps, range_ft, range_deg), t, phi);
-            poses.push_back(perturbed(truth, t, phi, ucfg.rotation_pivot_L_m));
+            poses.push_back(perturbed(truth, t, phi, pivot));
           }
         }
         const std::vector<double> s = scorer.score(poses);

@@ -13,6 +13,14 @@ closed_outward: true
 wing_tip_deflection_m: 0.8
 # parts that move on the real tanker: the image update leaves them out of its fit
 articulated: [boom, ruddevator]
+# the formation's boom (dynamics/formation.hpp): the geometry the shipped
+# scenarios were built on, 7.6 m ahead of this mesh's boom hinge (kept so
+# that their figures stay comparable)
+boom_pivot_L_m: [-30.0, 0.0, 1.8]
+boom_length_m: 12.0
+boom_elevation_deg: 30
+# the image search's rotation pivot: mid-fuselage
+rotation_pivot_L_m: [-20.0, 0.0, 0.0]
 temperature:
   default: 0.5
   materials:

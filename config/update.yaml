@@ -7,7 +7,8 @@ update:
     blur_sigma_px: 1.0            # Gaussian blur before every metric (2.8.1)
     gradient_threshold: 1.0       # 2.8.3, in standard deviations of the gradient magnitude
     min_stddev: 0.001             # an image flatter than this (8-bit levels) is empty
-  rotation_pivot_L_m: [-20.0, 0.0, 0.0]   # the searches rotate the lead about this point
+  # rotation_pivot_L_m: [-20.0, 0.0, 0.0]  # the searches rotate the lead about this point;
+  #                      unset, the model's (its sidecar's, else the middle of its bounds)
   min_frame_stddev: 2.0           # 8-bit levels; a flatter frame holds no tanker
   min_correlation: 0.3            # the best render must correlate with the frame this well
   model_scale_sigma: 0.0          # model uncertainty in R: scale (fraction), see image_update.hpp

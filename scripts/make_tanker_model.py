@@ -1,19 +1,24 @@
 #!/usr/bin/env python3
-"""Generate the project's KC-135R-like tanker model (assets/kc135r.obj + .mtl + .yaml sidecar).
+"""Generate the project's tanker models (assets/<name>.obj + .mtl + .yaml sidecar).
 
-Made from published KC-135R dimensions only (no third-party geometry):
-  length 41.53 m, span 39.88 m, height 12.70 m (ground to fin tip, gear down),
-  wing quarter-chord sweep 35 deg, dihedral 7 deg, four CFM56 (F108) nacelles,
-  fin and tailplane, and the flying boom lowered 30 deg below the fuselage line
-  (a typical contact elevation).
+Made from published overall dimensions only (no third-party geometry), the layout between
+them (chords, tail and engine positions) estimated from general-arrangement drawings:
+  kc135r  KC-135R-like: length 41.53 m, span 39.88 m, height 12.70 m (ground to fin tip, gear
+          down), wing quarter-chord sweep 35 deg, dihedral 7 deg, four CFM56 (F108) nacelles.
+  kc46a   KC-46A-like (Boeing 767-2C): length 50.5 m, span 48.1 m, height 15.9 m, fuselage
+          width 5.03 m, sweep 31.5 deg, dihedral 6 deg, two PW4062 nacelles.
+Both: fin and tailplane, and the flying boom lowered 30 deg below the fuselage line (a
+typical contact elevation).
 
 File frame (a common airframe modelling convention): X aft (fuselage station), Y right
 (butt line), Z up (water line), metres, origin at the nose tip on the fuselage centreline.
 The sidecar maps it to the lead body frame (x forward, y right, z down).
 
 Each part is an OBJ object with its own material; the sidecar gives every material an IR
-temperature (engines and exhaust hot, airframe warm). Run with Python 3 + numpy:
-  python3 scripts/make_tanker_model.py [output_dir]   (default: assets/ beside scripts/)
+temperature (engines and exhaust hot, airframe warm), and the formation data the simulator
+takes from the tanker (its boom, the image search's rotation pivot). Run with Python 3 + numpy:
+  python3 scripts/make_tanker_model.py [--airframe kc135r|kc46a] [output_dir]
+  (default kc135r, into assets/ beside scripts/)
 The output is deterministic; re-running it reproduces the committed files exactly.
 """
 import math
@@ -22,16 +27,61 @@ import sys
 
 import numpy as np
 
-LENGTH_M = 41.53
-SPAN_M = 39.88
-HEIGHT_M = 12.70
-SWEEP_QC_DEG = 35.0
-DIHEDRAL_DEG = 7.0
-FUSELAGE_RADIUS_M = 1.85
-# Static ground line below the fuselage centreline with the gear down: the published height
-# is measured from it (the model itself flies gear up). Fin tip Z = HEIGHT_M - this.
-GROUND_BELOW_CENTRELINE_M = 3.75
+# Every airframe-specific number (file frame: X aft, Y right, Z up, metres).
+AIRFRAMES = {
+    "kc135r": dict(
+        title="KC-135R-like tanker",
+        length_m=41.53, span_m=39.88, height_m=12.70, sweep_qc_deg=35.0, dihedral_deg=7.0,
+        fuselage_radius_m=1.85,
+        # Static ground line below the fuselage centreline with the gear down: the published
+        # height is measured from it (the model itself flies gear up).
+        ground_below_centreline_m=3.75,
+        nose_length_m=6.5, barrel_end_m=29.0, tail_upsweep_m=1.3,
+        wing_root_le=(13.6, 0.0, -1.0), wing_root_chord_m=8.9, wing_tip_chord_m=2.6,
+        tailplane_root_le=(34.2, 0.0, 0.9), tailplane_chords_m=(4.3, 1.5), tailplane_semi_m=6.5,
+        fin_root_le_x_m=33.0, fin_base_z_m=1.2, fin_chords_m=(6.8, 2.1), fin_sweep_deg=33.0,
+        engines_y_m=(6.8, 12.0, -6.8, -12.0),
+        nacelle_length_m=4.9, nacelle_radius_m=0.98, nacelle_drop_m=1.05,
+        boom_hinge=(37.6, 0.0, 0.15), boom_length_m=11.8,
+        # The formation geometry the shipped scenarios were built on (dynamics::
+        # FormationGeometry's defaults), not this mesh's boom, whose hinge is 7.6 m further aft:
+        # kept so that every figure measured on them stays comparable.
+        formation_boom=((-30.0, 0.0, 1.8), 12.0, 30.0),
+        rotation_pivot_L=(-20.0, 0.0, 0.0), wing_tip_deflection_m=0.8),
+    "kc46a": dict(
+        title="KC-46A-like tanker (767-2C)",
+        length_m=50.5, span_m=48.1, height_m=15.9, sweep_qc_deg=31.5, dihedral_deg=6.0,
+        fuselage_radius_m=2.515,
+        ground_below_centreline_m=4.6,
+        nose_length_m=7.5, barrel_end_m=36.5, tail_upsweep_m=1.7,
+        wing_root_le=(17.5, 0.0, -1.2), wing_root_chord_m=10.4, wing_tip_chord_m=2.4,
+        tailplane_root_le=(41.6, 0.0, 1.1), tailplane_chords_m=(5.6, 1.8), tailplane_semi_m=9.3,
+        fin_root_le_x_m=39.0, fin_base_z_m=1.6, fin_chords_m=(8.2, 2.6), fin_sweep_deg=35.0,
+        engines_y_m=(7.85, -7.85),
+        nacelle_length_m=5.9, nacelle_radius_m=1.40, nacelle_drop_m=1.35,
+        boom_hinge=(45.6, 0.0, 0.2), boom_length_m=13.8,
+        # Its own boom: the hinge under the tail cone, lowered 30 deg, the nozzle at its end.
+        formation_boom=((-45.6, 0.0, -0.2), 13.8, 30.0),
+        rotation_pivot_L=None, wing_tip_deflection_m=1.0),
+}
+AF = AIRFRAMES["kc135r"]
+LENGTH_M = SPAN_M = HEIGHT_M = SWEEP_QC_DEG = DIHEDRAL_DEG = FUSELAGE_RADIUS_M = None
+GROUND_BELOW_CENTRELINE_M = WING_ROOT_LE = WING_ROOT_CHORD = WING_TIP_CHORD = None
 BOOM_ELEVATION_DEG = 30.0
+
+
+def configure(name):
+    """Select an airframe: the module constants the part builders read."""
+    global AF, LENGTH_M, SPAN_M, HEIGHT_M, SWEEP_QC_DEG, DIHEDRAL_DEG, FUSELAGE_RADIUS_M
+    global GROUND_BELOW_CENTRELINE_M, WING_ROOT_LE, WING_ROOT_CHORD, WING_TIP_CHORD
+    AF = AIRFRAMES[name]
+    LENGTH_M, SPAN_M, HEIGHT_M = AF["length_m"], AF["span_m"], AF["height_m"]
+    SWEEP_QC_DEG, DIHEDRAL_DEG = AF["sweep_qc_deg"], AF["dihedral_deg"]
+    FUSELAGE_RADIUS_M = AF["fuselage_radius_m"]
+    GROUND_BELOW_CENTRELINE_M = AF["ground_below_centreline_m"]
+    WING_ROOT_LE = AF["wing_root_le"]
+    WING_ROOT_CHORD, WING_TIP_CHORD = AF["wing_root_chord_m"], AF["wing_tip_chord_m"]
+
 # Tessellation: about 5k triangles, so that facets stay under ~0.2 px at pre-contact range
 # (fuselage 24-gon: 1.6 cm chord error) while the renderer's per-triangle cost stays low.
 FUSELAGE_SIDES = 24
@@ -133,7 +183,7 @@ def airfoil(thickness, n=10):
 # ---- fuselage: ellipsoidal nose, constant barrel, upswept tail cone ------------------------
 def fuselage():
     rings = []
-    nose_len, barrel_end = 6.5, 29.0
+    nose_len, barrel_end = AF["nose_length_m"], AF["barrel_end_m"]
     for s in np.linspace(0.0, 1.0, 9)[1:]:  # ellipsoidal nose
         x = nose_len * (1.0 - math.cos(0.5 * math.pi * s))
         r = FUSELAGE_RADIUS_M * math.sqrt(max(0.0, 1.0 - (1.0 - x / nose_len) ** 2))
@@ -143,7 +193,7 @@ def fuselage():
     for s in np.linspace(0.0, 1.0, 10)[1:]:  # tail cone to the tail end at LENGTH_M
         x = barrel_end + s * (LENGTH_M - barrel_end)
         r = FUSELAGE_RADIUS_M * (1.0 - s) + 0.25 * s
-        zc = 1.3 * s**1.5  # upsweep: the underside rises toward the tail
+        zc = AF["tail_upsweep_m"] * s**1.5  # upsweep: the underside rises toward the tail
         rings.append(circle((x, 0.0, zc), r, FUSELAGE_SIDES))
     v, t = loft(rings, cap_end=True, orient=False)
     # close the nose with a fan to the tip vertex, which is the origin
@@ -178,10 +228,6 @@ def lifting_surface(root_le, root_chord, tip_chord, semi_span, sweep_qc_deg, dih
     return loft(rings, cap_start=True, cap_end=True)
 
 
-WING_ROOT_LE = (13.6, 0.0, -1.0)
-WING_ROOT_CHORD, WING_TIP_CHORD = 8.9, 2.6
-
-
 def wing_geometry(y):
     """Leading-edge X, chord and chord-plane Z of the wing at butt line |y|."""
     s = abs(y) / (0.5 * SPAN_M)
@@ -198,10 +244,10 @@ def revolve(profile, center_y, center_z, n=16, cap_start=False, cap_end=False, c
 
 def nacelle(y):
     le, c, zw = wing_geometry(y)
-    length = 4.9
+    length = AF["nacelle_length_m"]
     x0 = le - 0.55 * length  # inlet ahead of the leading edge, exit under the wing
-    zc = zw - 0.16 * c - 1.05
-    r = 0.98
+    zc = zw - 0.16 * c - AF["nacelle_drop_m"]
+    r = AF["nacelle_radius_m"]
     outer = [(x0 + f * length, r * k) for f, k in
              ((0.0, 0.86), (0.06, 0.97), (0.45, 1.0), (1.0, 0.72))]
     # a cowl with a wall: out along the outside, back along the inside, closed
@@ -231,7 +277,8 @@ def nacelle(y):
 
 
 def boom():
-    hinge = np.array([37.6, 0.0, 0.15])
+    hinge = np.array(AF["boom_hinge"])
+    k = AF["boom_length_m"] / 11.8  # the profile below is drawn for an 11.8 m boom
     el = math.radians(BOOM_ELEVATION_DEG)
     d = np.array([math.cos(el), 0.0, -math.sin(el)])
     # orthonormal frame around the boom axis
@@ -246,11 +293,11 @@ def boom():
 
     profile = [(0.0, 0.32), (0.6, 0.36), (8.0, 0.33), (8.3, 0.20), (11.0, 0.17), (11.4, 0.22),
                (11.8, 0.10)]
-    v, t = loft([ring(s, r) for s, r in profile], cap_start=True, cap_end=True)
+    v, t = loft([ring(s * k, r) for s, r in profile], cap_start=True, cap_end=True)
     add_part("boom_tube", "boom", v, t)
     # ruddevators: a V of two small surfaces near the aft end of the fixed tube
     for side in (-1, 1):
-        root = hinge + 6.4 * d
+        root = hinge + 6.4 * k * d
         rings = []
         for s in np.linspace(0.0, 1.0, 4):
             b = 0.3 + 2.0 * s
@@ -275,15 +322,17 @@ def build():
         v, t = lifting_surface(WING_ROOT_LE, WING_ROOT_CHORD, WING_TIP_CHORD, semi,
                                SWEEP_QC_DEG, DIHEDRAL_DEG, 0.13, 0.09, 8, side)
         add_part(f"wing_{'right' if side > 0 else 'left'}", "wing", v, t)
-        v, t = lifting_surface((34.2, 0.0, 0.9), 4.3, 1.5, 6.5, SWEEP_QC_DEG, DIHEDRAL_DEG,
+        v, t = lifting_surface(AF["tailplane_root_le"], *AF["tailplane_chords_m"],
+                               AF["tailplane_semi_m"], SWEEP_QC_DEG, DIHEDRAL_DEG,
                                0.11, 0.09, 4, side)
         add_part(f"tailplane_{'right' if side > 0 else 'left'}", "tail", v, t)
-    fin_base_z = 1.2
+    fin_base_z = AF["fin_base_z_m"]
     fin_tip_z = HEIGHT_M - GROUND_BELOW_CENTRELINE_M
-    v, t = lifting_surface((33.0, 0.0, fin_base_z), 6.8, 2.1, fin_tip_z - fin_base_z, 33.0,
+    v, t = lifting_surface((AF["fin_root_le_x_m"], 0.0, fin_base_z), *AF["fin_chords_m"],
+                           fin_tip_z - fin_base_z, AF["fin_sweep_deg"],
                            0.0, 0.11, 0.09, 5, 1, vertical=True)
     add_part("fin", "tail", v, t)
-    for y in (6.8, 12.0, -6.8, -12.0):
+    for y in AF["engines_y_m"]:
         nacelle(y)
     boom()
 
@@ -300,18 +349,19 @@ MATERIALS = {  # name: (diffuse colour for viewers, IR temperature 0..1 for the 
 }
 
 
-def write(out_dir):
+def write(out_dir, stem):
     os.makedirs(out_dir, exist_ok=True)
-    with open(os.path.join(out_dir, "kc135r.mtl"), "w") as f:
-        f.write("# KC-135R-like tanker, generated by scripts/make_tanker_model.py\n")
+    title = AF["title"]
+    with open(os.path.join(out_dir, f"{stem}.mtl"), "w") as f:
+        f.write(f"# {title}, generated by scripts/make_tanker_model.py\n")
         for name, (kd, _) in MATERIALS.items():
             f.write(f"newmtl {name}\nKd {kd[0]:.2f} {kd[1]:.2f} {kd[2]:.2f}\n\n")
     n_tris = 0
-    with open(os.path.join(out_dir, "kc135r.obj"), "w") as f:
-        f.write("# KC-135R-like tanker, generated by scripts/make_tanker_model.py from published\n"
+    with open(os.path.join(out_dir, f"{stem}.obj"), "w") as f:
+        f.write(f"# {title}, generated by scripts/make_tanker_model.py from published\n"
                 "# dimensions. Axes: X aft, Y right, Z up; metres; origin = nose tip on the\n"
-                "# fuselage centreline (see kc135r.yaml for the lead-body-frame mapping).\n")
-        f.write("mtllib kc135r.mtl\n")
+                f"# fuselage centreline (see {stem}.yaml for the lead-body-frame mapping).\n")
+        f.write(f"mtllib {stem}.mtl\n")
         base = 1
         for name, mat, v, t in parts:
             f.write(f"o {name}\nusemtl {mat}\n")
@@ -321,11 +371,11 @@ def write(out_dir):
                 f.write(f"f {tri[0] + base} {tri[1] + base} {tri[2] + base}\n")
             base += len(v)
             n_tris += len(t)
-    with open(os.path.join(out_dir, "kc135r.yaml"), "w") as f:
-        f.write("# Sidecar of kc135r.obj (generated by scripts/make_tanker_model.py).\n"
+    with open(os.path.join(out_dir, f"{stem}.yaml"), "w") as f:
+        f.write(f"# Sidecar of {stem}.obj (generated by scripts/make_tanker_model.py).\n"
                 "# Maps the file's axes, units and origin to the lead body frame\n"
                 "# (x forward, y right, z down, metres) and gives IR temperatures.\n")
-        f.write("model: kc135r.obj\n")
+        f.write(f"model: {stem}.obj\n")
         f.write("metres_per_unit: 1.0\n")
         f.write("# lead axis = signed file axis: x_L = -X (file X points aft), y_L = Y, z_L = -Z\n")
         f.write("axes_L: \"-x y -z\"\n")
@@ -334,9 +384,23 @@ def write(out_dir):
         f.write("# every part closed and wound counter-clockwise seen from outside\n")
         f.write("closed_outward: true\n")
         f.write("# the wings' 1-g in-flight bend at the tips (the file holds the jig shape)\n")
-        f.write("wing_tip_deflection_m: 0.8\n")
+        f.write(f"wing_tip_deflection_m: {AF['wing_tip_deflection_m']}\n")
         f.write("# parts that move on the real tanker: the image update leaves them out of its fit\n")
         f.write("articulated: [boom, ruddevator]\n")
+        pivot, length, elevation = AF["formation_boom"]
+        if stem == "kc135r":
+            f.write("# the formation's boom (dynamics/formation.hpp): the geometry the shipped\n"
+                    "# scenarios were built on, 7.6 m ahead of this mesh's boom hinge (kept so\n"
+                    "# that their figures stay comparable)\n")
+        else:
+            f.write("# the formation's boom (dynamics/formation.hpp): this mesh's own\n")
+        f.write(f"boom_pivot_L_m: [{pivot[0]:.1f}, {pivot[1]:.1f}, {pivot[2]:.1f}]\n")
+        f.write(f"boom_length_m: {length:.1f}\n")
+        f.write(f"boom_elevation_deg: {elevation:.0f}\n")
+        if AF["rotation_pivot_L"] is not None:
+            q = AF["rotation_pivot_L"]
+            f.write("# the image search's rotation pivot: mid-fuselage\n")
+            f.write(f"rotation_pivot_L_m: [{q[0]:.1f}, {q[1]:.1f}, {q[2]:.1f}]\n")
         f.write("temperature:\n  default: 0.5\n  materials:\n")
         for name, (_, temp) in MATERIALS.items():
             f.write(f"    {name}: {temp:.2f}\n")
@@ -345,11 +409,19 @@ def write(out_dir):
 
 def main():
     here = os.path.dirname(os.path.abspath(__file__))
-    out_dir = sys.argv[1] if len(sys.argv) > 1 else os.path.join(here, "..", "assets")
+    args = sys.argv[1:]
+    name = "kc135r"
+    if len(args) >= 2 and args[0] == "--airframe":
+        name = args[1]
+        args = args[2:]
+    if name not in AIRFRAMES:
+        sys.exit(f"make_tanker_model.py: --airframe must be one of {', '.join(AIRFRAMES)}")
+    configure(name)
+    out_dir = args[0] if args else os.path.join(here, "..", "assets")
     build()
     allv = np.concatenate([v for _, m, v, _ in parts if m != "boom"])
     lo, hi = allv.min(axis=0), allv.max(axis=0)
-    n = write(out_dir)
+    n = write(out_dir, name)
     print(f"{n} triangles; airframe (no boom) extent X {hi[0] - lo[0]:.2f} m, "
           f"Y {hi[1] - lo[1]:.2f} m, fin tip to ground {hi[2] + GROUND_BELOW_CENTRELINE_M:.2f} m")
 

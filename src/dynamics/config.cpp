@@ -49,6 +49,7 @@ FormationConfig read_formation_config(const io::ConfigNode& node) {
   if (node.has("geometry")) {
     const io::ConfigNode g = node.child("geometry");
     FormationGeometry& geo = c.geometry;
+    c.boom_given = g.has("boom_pivot_L_m") || g.has("boom_length_m") || g.has("boom_elevation_deg");
     geo.boom_pivot_L_m = g.get_vec3_or("boom_pivot_L_m", geo.boom_pivot_L_m);
     geo.boom_length_m = g.get_positive_or("boom_length_m", geo.boom_length_m);
     geo.boom_elevation_rad =

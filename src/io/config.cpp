@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -13,13 +14,65 @@ namespace prenav::io {
 namespace {
 
 std::string locate(const std::string& file, int line, const std::string& key) {
-  return key.empty() ? fmt::format("{}:{}", file, line) : fmt::format("{}:{}: {}", file, line, key);
+  const std::string at = line > 0 ? fmt::format("{}:{}", file, line) : file;
+  return key.empty() ? at : fmt::format("{}: {}", at, key);
 }
 
 // No config of ours nests this deep; a YAML alias that contains itself (a: &x [*x]) makes
 // the document a cycle, which a recursive walk would follow until the stack overflows (found
 // by fuzz_config).
 constexpr int kMaxDepth = 64;
+
+// The index of the first byte of s that is not part of well-formed UTF-8 (RFC 3629: no
+// overlong forms, no surrogates, nothing above U+10FFFF), or npos. YAML is UTF-8 text and
+// every string we read may end up in a JSON file, whose writer refuses anything else.
+std::size_t invalid_utf8_at(const std::string& s) {
+  const auto* b = reinterpret_cast<const unsigned char*>(s.data());
+  const std::size_t n = s.size();
+  std::size_t i = 0;
+  while (i < n) {
+    const unsigned c = b[i];
+    std::size_t len = 0;
+    unsigned lo = 0x80;
+    unsigned hi = 0xBF;
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    if (c >= 0xC2 && c <= 0xDF) {
+      len = 2;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+      len = 3;
+      if (c == 0xE0) lo = 0xA0;  // overlong
+      if (c == 0xED) hi = 0x9F;  // surrogates
+    } else if (c >= 0xF0 && c <= 0xF4) {
+      len = 4;
+      if (c == 0xF0) lo = 0x90;  // overlong
+      if (c == 0xF4) hi = 0x8F;  // above U+10FFFF
+    } else {
+      return i;
+    }
+    if (i + len > n) return i;
+    for (std::size_t k = 1; k < len; ++k) {
+      const unsigned t = b[i + k];
+      if (t < (k == 1 ? lo : 0x80u) || t > (k == 1 ? hi : 0xBFu)) return i;
+    }
+    i += len;
+  }
+  return std::string::npos;
+}
+
+void check_utf8(const YAML::Node& scalar, const std::string& file, const std::string& path) {
+  const std::string& s = scalar.Scalar();
+  const std::size_t at = invalid_utf8_at(s);
+  if (at != std::string::npos) {
+    throw ConfigError(
+        file, scalar.Mark().line + 1, path,
+        fmt::format("not UTF-8 text (byte 0x{:02X} at character {} of the value); "
+                    "save the file as UTF-8",
+                    static_cast<unsigned>(static_cast<unsigned char>(s[at])), at + 1));
+  }
+}
 
 // Every mapping key must be a plain word and appear once: the getters look keys up by name,
 // so a sequence used as a key or a repeated key would otherwise be silently unreachable.
@@ -35,6 +88,10 @@ void check_keys(const YAML::Node& node, const std::string& file, const std::stri
     }
     return;
   }
+  if (node.IsScalar()) {
+    check_utf8(node, file, path);
+    return;
+  }
   if (!node.IsMap()) {
     return;
   }
@@ -45,6 +102,7 @@ void check_keys(const YAML::Node& node, const std::string& file, const std::stri
     }
     const std::string key = kv.first.Scalar();
     const std::string key_path = path.empty() ? key : path + "." + key;
+    check_utf8(kv.first, file, key_path);
     if (!seen.insert(key).second) {
       throw ConfigError(file, kv.first.Mark().line + 1, key_path, "duplicate key");
     }
@@ -105,6 +163,10 @@ ConfigNode ConfigNode::load_string(const std::string& text, const std::string& n
 }
 
 ConfigNode ConfigNode::load_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw ConfigError(path, 0, "", "is a directory, not a YAML file");
+  }
   std::ifstream in(path);
   if (!in) {
     throw ConfigError(path, 0, "", "cannot open the file");

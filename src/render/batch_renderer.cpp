@@ -151,6 +151,7 @@ struct BatchRenderer::Impl {
   RendererConfig config;
   CameraIntrinsics tile_camera;
   EglContext context;
+  Eigen::Vector3f rotation_pivot_L_m;
   int max_tiles = 0;
   int w = 0, h = 0;
   bool reversed_z = false;
@@ -174,7 +175,10 @@ struct BatchRenderer::Impl {
   Atlas atlas;
 
   Impl(const RendererConfig& c, const Mesh& mesh)
-      : config(c), tile_camera(c.tile_camera()), context(c.platform) {
+      : config(c),
+        tile_camera(c.tile_camera()),
+        context(c.platform),
+        rotation_pivot_L_m(mesh.rotation_pivot_L_m) {
     setup(mesh);
   }
 
@@ -538,5 +542,8 @@ int BatchRenderer::max_tiles() const { return impl_->max_tiles; }
 const RendererConfig& BatchRenderer::config() const { return impl_->config; }
 void BatchRenderer::update_mesh(const Mesh& mesh) { impl_->update_mesh(mesh); }
 const EglContext& BatchRenderer::context() const { return impl_->context; }
+const Eigen::Vector3f& BatchRenderer::model_rotation_pivot_L_m() const {
+  return impl_->rotation_pivot_L_m;
+}
 
 }  // namespace prenav::render

@@ -8,8 +8,11 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <filesystem>
+#include <functional>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -26,42 +29,80 @@ std::string lower(std::string s) {
 }
 
 // Triangulated, welded, smooth normals (60 deg creases keep wing edges sharp), node transforms
-// applied, lines and points dropped: what the renderer draws.
-Mesh import_file(const std::string& path, float default_temperature) {
+// applied, lines and points dropped: what the renderer draws. The file's own vertices are
+// checked before any post-processing (welding would merge NaN points and lose them). With
+// `excluded` (lower-case substrings), the node tree is walked here instead of flattened by
+// assimp, so that node names count too: a node whose name matches is dropped with everything
+// under it, a mesh whose name or material matches alone; `matched` says which entries did.
+Mesh import_file(const std::string& path, float default_temperature,
+                 const std::vector<std::string>& excluded = {},
+                 std::vector<bool>* matched = nullptr) {
   Assimp::Importer importer;
   importer.SetPropertyFloat(AI_CONFIG_PP_GSN_MAX_SMOOTHING_ANGLE, 60.0f);
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
                               aiPrimitiveType_LINE | aiPrimitiveType_POINT);
+  const aiScene* raw = importer.ReadFile(path, 0);
+  if (raw == nullptr || raw->mRootNode == nullptr) {
+    throw std::runtime_error(
+        fmt::format("cannot load model '{}': {}", path, importer.GetErrorString()));
+  }
+  for (unsigned m = 0; m < raw->mNumMeshes; ++m) {
+    const aiMesh* am = raw->mMeshes[m];
+    for (unsigned i = 0; i < am->mNumVertices; ++i) {
+      const aiVector3D& p = am->mVertices[i];
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+        throw std::runtime_error(
+            fmt::format("model '{}': vertex {} of mesh '{}' is not a finite point (file units)",
+                        path, i, am->mName.C_Str()));
+      }
+    }
+  }
+  const bool walk = !excluded.empty();
   const unsigned flags = aiProcess_Triangulate | aiProcess_GenSmoothNormals |
-                         aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
-                         aiProcess_SortByPType;
-  const aiScene* scene = importer.ReadFile(path, flags);
+                         aiProcess_JoinIdenticalVertices | aiProcess_SortByPType |
+                         (walk ? 0u : static_cast<unsigned>(aiProcess_PreTransformVertices));
+  const aiScene* scene = importer.ApplyPostProcessing(flags);
   if (scene == nullptr || scene->mRootNode == nullptr) {
     throw std::runtime_error(
         fmt::format("cannot load model '{}': {}", path, importer.GetErrorString()));
   }
+  const auto material_of = [&](const aiMesh* am) -> std::string {
+    if (scene->mMaterials == nullptr || am->mMaterialIndex >= scene->mNumMaterials) return "";
+    aiString name;
+    scene->mMaterials[am->mMaterialIndex]->Get(AI_MATKEY_NAME, name);
+    return std::string(name.C_Str());
+  };
+  const auto match = [&](const std::string& text) {
+    const std::string t = lower(text);
+    bool any = false;
+    for (std::size_t k = 0; k < excluded.size(); ++k) {
+      if (t.find(excluded[k]) != std::string::npos) {
+        any = true;
+        if (matched != nullptr) (*matched)[k] = true;
+      }
+    }
+    return any;
+  };
   Mesh mesh;
-  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
-    const aiMesh* am = scene->mMeshes[m];
-    if ((am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) == 0) continue;
+  // One mesh instance (its vertices through `to_file`, the node's transform) as one part.
+  const auto add = [&](const aiMesh* am, const aiMatrix4x4& to_file, const std::string& name) {
+    if ((am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) == 0) return;
+    aiMatrix3x3 normal_to_file(to_file);
+    normal_to_file.Inverse().Transpose();
     const auto base = static_cast<std::uint32_t>(mesh.positions_L.size());
     for (unsigned i = 0; i < am->mNumVertices; ++i) {
-      const aiVector3D& p = am->mVertices[i];
+      const aiVector3D p = to_file * am->mVertices[i];
       mesh.positions_L.emplace_back(p.x, p.y, p.z);
       if (am->HasNormals()) {
-        const aiVector3D& n = am->mNormals[i];
+        const aiVector3D n = normal_to_file * am->mNormals[i];
         mesh.normals_L.emplace_back(n.x, n.y, n.z);
       } else {
         mesh.normals_L.emplace_back(0.0f, 0.0f, 0.0f);
       }
     }
     MeshPart part;
-    part.name = am->mName.C_Str();
-    if (scene->mMaterials != nullptr && am->mMaterialIndex < scene->mNumMaterials) {
-      aiString name;
-      scene->mMaterials[am->mMaterialIndex]->Get(AI_MATKEY_NAME, name);
-      part.material = name.C_Str();
-    }
+    part.name = name;
+    part.material = material_of(am);
     part.first_index = static_cast<std::uint32_t>(mesh.indices.size());
     for (unsigned f = 0; f < am->mNumFaces; ++f) {
       const aiFace& face = am->mFaces[f];
@@ -70,15 +111,40 @@ Mesh import_file(const std::string& path, float default_temperature) {
     }
     part.index_count = static_cast<std::uint32_t>(mesh.indices.size()) - part.first_index;
     if (part.index_count > 0) mesh.parts.push_back(part);
+  };
+  if (!walk) {  // assimp flattened the tree: every mesh in file coordinates already
+    for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+      add(scene->mMeshes[m], aiMatrix4x4(), scene->mMeshes[m]->mName.C_Str());
+    }
+  } else {
+    const std::function<void(const aiNode*, const aiMatrix4x4&, const std::string&)> visit =
+        [&](const aiNode* node, const aiMatrix4x4& parent, const std::string& path_names) {
+          const std::string here = path_names + "/" + node->mName.C_Str();
+          if (match(node->mName.C_Str())) return;
+          const aiMatrix4x4 to_file = parent * node->mTransformation;
+          for (unsigned k = 0; k < node->mNumMeshes; ++k) {
+            const aiMesh* am = scene->mMeshes[node->mMeshes[k]];
+            if (match(std::string(am->mName.C_Str()) + " " + material_of(am))) continue;
+            add(am, to_file, here + "/" + am->mName.C_Str());
+          }
+          for (unsigned c = 0; c < node->mNumChildren; ++c)
+            visit(node->mChildren[c], to_file, here);
+        };
+    visit(scene->mRootNode, aiMatrix4x4(), "");
   }
   if (mesh.indices.empty()) {
-    throw std::runtime_error(fmt::format("model '{}' has no triangles", path));
+    throw std::runtime_error(fmt::format("model '{}' has no triangles{}", path,
+                                         walk ? " (after the sidecar's exclude)" : ""));
+  }
+  for (std::uint32_t i : mesh.indices) {
+    if (i >= mesh.positions_L.size()) {
+      throw std::runtime_error(fmt::format("model '{}': a face refers to a missing vertex", path));
+    }
   }
   mesh.temperature.assign(mesh.positions_L.size(), default_temperature);
   return mesh;
 }
 
-// axes_L "-x y -z": row i of A picks the signed file axis that lead axis i is.
 Eigen::Matrix3f parse_axes(const io::ConfigNode& node) {
   const std::string text = node.get_string("axes_L");
   std::istringstream in(text);
@@ -132,7 +198,8 @@ Mesh load_model_file_raw(const std::string& model_path, float default_temperatur
   return import_file(model_path, default_temperature);
 }
 
-Mesh load_model(const std::string& sidecar_yaml_or_model_path) {
+// The sidecar of a sidecar-or-model path.
+static fs::path sidecar_of(const std::string& sidecar_yaml_or_model_path) {
   fs::path sidecar = sidecar_yaml_or_model_path;
   const std::string ext = lower(sidecar.extension().string());
   if (ext != ".yaml" && ext != ".yml") {
@@ -144,6 +211,23 @@ Mesh load_model(const std::string& sidecar_yaml_or_model_path) {
                       sidecar_yaml_or_model_path, sidecar.string()));
     }
   }
+  return sidecar;
+}
+
+ModelFormation read_model_formation(const std::string& sidecar_yaml_or_model_path) {
+  const io::ConfigNode node =
+      io::ConfigNode::load_file(sidecar_of(sidecar_yaml_or_model_path).string());
+  ModelFormation f;
+  if (node.has("boom_pivot_L_m")) f.boom_pivot_L_m = node.get_vec3("boom_pivot_L_m");
+  if (node.has("boom_length_m")) f.boom_length_m = node.get_positive("boom_length_m");
+  if (node.has("boom_elevation_deg")) {
+    f.boom_elevation_deg = node.get_in_range("boom_elevation_deg", 0.0, 90.0);
+  }
+  return f;  // the other keys are load_model's
+}
+
+Mesh load_model(const std::string& sidecar_yaml_or_model_path) {
+  const fs::path sidecar = sidecar_of(sidecar_yaml_or_model_path);
   const io::ConfigNode node = io::ConfigNode::load_file(sidecar.string());
   fs::path model = node.get_string("model");
   if (model.is_relative()) model = sidecar.parent_path() / model;
@@ -163,6 +247,10 @@ Mesh load_model(const std::string& sidecar_yaml_or_model_path) {
   node.get_string_or("reference_point", "");
   const bool closed_outward = node.get_bool_or("closed_outward", false);
   const double wing_bend_m = node.get_in_range_or("wing_tip_deflection_m", -10.0, 10.0, 0.0);
+  std::vector<std::string> excluded;
+  if (node.has("exclude")) {
+    for (const std::string& x : node.get_string_list("exclude")) excluded.push_back(lower(x));
+  }
   std::vector<std::string> articulated;
   if (node.has("articulated")) {
     for (const std::string& a : node.get_string_list("articulated"))
@@ -202,13 +290,44 @@ Mesh load_model(const std::string& sidecar_yaml_or_model_path) {
     }
     t.finish();
   }
+  std::optional<Eigen::Vector3f> pivot;
+  if (node.has("rotation_pivot_L_m")) pivot = node.get_vec3("rotation_pivot_L_m").cast<float>();
+  node.get_vec3_or("boom_pivot_L_m", Eigen::Vector3d::Zero());  // read_model_formation
+  node.get_positive_or("boom_length_m", 1.0);
+  node.get_in_range_or("boom_elevation_deg", 0.0, 90.0, 0.0);
   node.finish();
 
-  Mesh mesh = import_file(model.string(), default_temperature);
+  // Every failure to read the file is the sidecar's model key's (the file it names).
+  Mesh mesh;
+  std::vector<bool> matched(excluded.size(), false);
+  try {
+    mesh = import_file(model.string(), default_temperature, excluded, &matched);
+  } catch (const std::exception& e) {
+    const bool emptied =
+        std::string(e.what()).find("after the sidecar's exclude") != std::string::npos;
+    node.fail(emptied ? "exclude" : "model", e.what());
+  }
+  for (std::size_t k = 0; k < excluded.size(); ++k) {
+    // A misspelt entry would otherwise leave the part drawn.
+    if (!matched[k])
+      node.fail("exclude", "'" + excluded[k] + "' matches no node, mesh or material");
+  }
   for (std::size_t i = 0; i < mesh.positions_L.size(); ++i) {
-    mesh.positions_L[i] = A * (scale * (mesh.positions_L[i] - origin_file));
+    const Eigen::Vector3f p = A * (scale * (mesh.positions_L[i] - origin_file));
+    // A vertex that is not finite, or farther from the origin than any aircraft is long,
+    // is a broken file (or a wrong metres_per_unit): refused rather than drawn.
+    if (!p.allFinite() || p.norm() > kMaxModelExtent_m) {
+      node.fail("model", fmt::format("'{}': vertex {} is at ({}, {}, {}) m in the lead frame, "
+                                     "{} (metres_per_unit {})",
+                                     model.string(), i, p.x(), p.y(), p.z(),
+                                     p.allFinite() ? fmt::format("beyond {} m of the origin",
+                                                                 kMaxModelExtent_m)
+                                                   : std::string("not a finite point"),
+                                     scale));
+    }
+    mesh.positions_L[i] = p;
     const Eigen::Vector3f n = A * mesh.normals_L[i];
-    mesh.normals_L[i] = n.norm() > 0.0f ? n.normalized() : n;
+    mesh.normals_L[i] = n.allFinite() && n.norm() > 0.0f ? n.normalized() : Eigen::Vector3f::Zero();
   }
   if (A.determinant() < 0.0f) {  // a mirroring axis map turns the winding over
     for (std::size_t i = 0; i + 2 < mesh.indices.size(); i += 3) {
@@ -246,6 +365,8 @@ Mesh load_model(const std::string& sidecar_yaml_or_model_path) {
   }
   assign_temperature_groups(mesh);
   if (wing_bend_m != 0.0) bend_wings(mesh, wing_bend_m);
+  // The search's rotation pivot: the sidecar's, else the middle of the airframe's bounds.
+  mesh.rotation_pivot_L_m = pivot ? *pivot : mesh.bounds_L().center();
   for (const MeshPart& part : mesh.parts) {
     const std::string n = lower(part.name + " " + part.material);
     const bool moves =

@@ -1,5 +1,6 @@
 #include <prenav/geo/units.hpp>
 #include <prenav/io/config.hpp>
+#include <prenav/render/model.hpp>
 #include <prenav/sim/scenario.hpp>
 
 #include <algorithm>
@@ -180,6 +181,15 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     }
     c.noise_sigma = img.get_in_range_or("noise_sigma", 0.0, 128.0, c.noise_sigma);
     c.blur_sigma_px = img.get_in_range_or("blur_sigma_px", 0.0, 50.0, c.blur_sigma_px);
+    // The formation's boom is the tanker's: its model's sidecar data where the scenario gives
+    // none (the KC-135 defaults of dynamics::FormationGeometry where neither does).
+    if (!s.formation.boom_given) {
+      const render::ModelFormation mf = render::read_model_formation(c.model_path);
+      dynamics::FormationGeometry& g = s.formation.geometry;
+      if (mf.boom_pivot_L_m) g.boom_pivot_L_m = *mf.boom_pivot_L_m;
+      if (mf.boom_length_m) g.boom_length_m = *mf.boom_length_m;
+      if (mf.boom_elevation_deg) g.boom_elevation_rad = *mf.boom_elevation_deg * kDegToRad;
+    }
     if (img.has("truth")) {
       c.truth = read_truth_config(img.child("truth"), dir.string());
       if (c.truth.model_path.empty()) c.truth.model_path = c.truth_model_path;

@@ -39,7 +39,7 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
   UpdateConfig c;
   c.search = node.get_enum_or("search", kSearchNames, c.search);
   if (node.has("metric")) c.metric = vision::MetricConfig::from_config(node.child("metric"));
-  c.rotation_pivot_L_m = node.get_vec3_or("rotation_pivot_L_m", c.rotation_pivot_L_m);
+  if (node.has("rotation_pivot_L_m")) c.rotation_pivot_L_m = node.get_vec3("rotation_pivot_L_m");
   c.min_frame_stddev = node.get_nonnegative_or("min_frame_stddev", c.min_frame_stddev);
   c.min_correlation = node.get_in_range_or("min_correlation", -1.0, 1.0, c.min_correlation);
   c.model_scale_sigma = node.get_in_range_or("model_scale_sigma", 0.0, 1.0, c.model_scale_sigma);

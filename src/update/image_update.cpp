@@ -40,6 +40,15 @@ ImageUpdater::ImageUpdater(UpdateConfig config, std::vector<PoseRenderer*> rende
     }
   }
   for (int d : config_.required_downscales()) level(d);  // throws when missing
+  if (!config_.rotation_pivot_L_m) {
+    for (PoseRenderer* r : renderers_) {
+      if (const auto p = r->model_rotation_pivot_L_m()) config_.rotation_pivot_L_m = p;
+    }
+    if (!config_.rotation_pivot_L_m) {
+      throw std::invalid_argument(
+          "ImageUpdater: no rotation_pivot_L_m in the config, and the renderers' model has none");
+    }
+  }
   if (config_.search == SearchKind::kDirect) {
     auto maps = std::make_shared<detail::DirectMaps>();
     for (int d : config_.gauss_newton.downscales) {
@@ -124,7 +133,7 @@ UpdateResult ImageUpdater::update(const geo::RelativePose& predicted, const geo:
                             std::to_string(frame_size_.width) + "x" +
                             std::to_string(frame_size_.height)));
   }
-  const Pivot pivot{config_.rotation_pivot_L_m};
+  const Pivot pivot{*config_.rotation_pivot_L_m};
   Mat6 T_inv = pivot.T(predicted);
   T_inv.block<3, 3>(0, 3) *= -1.0;
   Mat6 P = T_inv * covariance * T_inv.transpose();

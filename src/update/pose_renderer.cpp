@@ -22,6 +22,10 @@ cv::Size BatchPoseRenderer::tile_size() const {
   return {c.width, c.height};
 }
 
+std::optional<geo::Vec3> BatchPoseRenderer::model_rotation_pivot_L_m() const {
+  return renderer_.model_rotation_pivot_L_m().cast<double>();
+}
+
 int BatchPoseRenderer::downscale() const { return renderer_.config().downscale; }
 
 render::CameraIntrinsics BatchPoseRenderer::tile_camera() const {

@@ -119,3 +119,41 @@ TEST(Config, DuplicateKeyIsRefused) {
 
 }  // namespace
 }  // namespace prenav::io
+
+namespace prenav::io {
+namespace {
+
+TEST(Config, TextThatIsNotUtf8IsRefusedWithItsLineAndKey) {
+  // Issue 14: a description in Latin-1 passed validation, the ensemble ran, and only the JSON
+  // writer refused it at the end. Refused at load, on the value's own line.
+  const ConfigError e = expect_error([] {
+    ConfigNode::load_string("scenario:\n  name: x\n  description: \"caf\xe9\"\n", "l.yaml");
+  });
+  EXPECT_EQ(e.line(), 3);
+  EXPECT_EQ(e.key(), "scenario.description");
+  EXPECT_NE(std::string(e.what()).find("UTF-8"), std::string::npos) << e.what();
+  // In a key, and in a sequence, too.
+  EXPECT_EQ(expect_error([] { ConfigNode::load_string("a: 1\nk\xff: 2\n", "k.yaml"); }).line(), 2);
+  EXPECT_EQ(expect_error([] { ConfigNode::load_string("a: [x, \"\xc0\xaf\"]\n", "s.yaml"); }).key(),
+            "a");
+  // Well-formed UTF-8 (two, three and four bytes) is text like any other.
+  const ConfigNode ok =
+      ConfigNode::load_string("d: \"caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\x9b\xa9\"\n", "ok.yaml");
+  EXPECT_EQ(ok.get_string("d"), "caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\x9b\xa9");
+  // Overlong forms, surrogates and code points above U+10FFFF are not.
+  for (const char* bad :
+       {"\"\xe0\x80\xaf\"", "\"\xed\xa0\x80\"", "\"\xf4\x90\x80\x80\"", "\"\xe2\x82\""}) {
+    const std::string doc = std::string("d: ") + bad + "\n";
+    EXPECT_EQ(expect_error([&] { ConfigNode::load_string(doc, "b.yaml"); }).key(), "d") << doc;
+  }
+}
+
+TEST(Config, ADirectoryIsSaidToBeADirectory) {
+  // Issue 14: a folder given as the config read as an empty document ("missing key").
+  const ConfigError e = expect_error([] { ConfigNode::load_file(PRENAV_SOURCE_DIR "/config"); });
+  EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  EXPECT_EQ(std::string(e.what()).find(":0"), std::string::npos) << e.what();
+}
+
+}  // namespace
+}  // namespace prenav::io

@@ -44,8 +44,9 @@ void expect_error(const std::function<void()>& read, const std::string& file, in
     EXPECT_EQ(e.key(), key) << e.what();
     const std::string msg = e.what();
     EXPECT_NE(msg.find(what), std::string::npos) << msg << "\n  lacks: " << what;
-    // One message, located: "file:line: key: ..."
-    EXPECT_EQ(msg.rfind(file + ":" + std::to_string(line) + ": " + key, 0), 0u) << msg;
+    // One message, located: "file:line: key: ..." ("file: ..." where no line applies).
+    const std::string at = line > 0 ? file + ":" + std::to_string(line) : file;
+    EXPECT_EQ(msg.rfind(key.empty() ? at + ": " : at + ": " + key, 0), 0u) << msg;
   }
 }
 

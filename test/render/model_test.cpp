@@ -161,6 +161,82 @@ TEST_F(SidecarFormats, BadSidecarsAreConfigErrors) {
   EXPECT_THROW(load_model((dir_ / "t.obj").string()), std::runtime_error);  // no sidecar
 }
 
+// Issue 14: broken geometry is refused at load, naming the sidecar's model key (it ran before,
+// applying no update and "succeeding").
+TEST_F(SidecarFormats, NonFiniteOrAbsurdGeometryIsRefusedNamingTheModelKey) {
+  const std::string side =
+      "model: t.obj\nmetres_per_unit: 1\naxes_L: \"x y z\"\n"
+      "origin_file: [0,0,0]\n";
+  const auto refused = [&](const std::string& obj, const std::string& what) {
+    write("t.obj", obj);
+    write("t.yaml", side);
+    try {
+      load_model((dir_ / "t.yaml").string());
+      ADD_FAILURE() << "accepted: " << obj;
+    } catch (const io::ConfigError& e) {
+      EXPECT_EQ(e.key(), "model") << e.what();
+      EXPECT_EQ(e.line(), 1) << e.what();
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  refused("v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n", "not a finite point");
+  refused("v nan nan nan\nv nan nan nan\nv nan nan nan\nf 1 2 3\n", "not a finite point");
+  refused("v 0 0 0\nv 1e30 0 0\nv 0 1 0\nf 1 2 3\n", "beyond 1000 m");
+  refused("", "");           // an empty file: assimp's reason, under the model key
+  refused("v 0 0 0\n", "");  // no triangles
+  // 999 m from the origin is still a (very large) aircraft.
+  write("t.obj", "v 0 0 0\nv 999 0 0\nv 0 1 0\nf 1 2 3\n");
+  EXPECT_NO_THROW(load_model((dir_ / "t.yaml").string()));
+}
+
+TEST_F(SidecarFormats, ExcludedPartsAreDroppedAndAMisspeltOneIsAnError) {
+  // Two tetrahedra, the second a "drag_chute" 10 units aft (file +Z): excluded, the model is
+  // the first alone, its bounds and the default pivot (their middle) with it.
+  write("t.obj",
+        "o body\nv 0 0 0\nv 1 0 0\nv 0 2 0\nv 0 0 3\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+        "o drag_chute\nv 0 0 10\nv 1 0 10\nv 0 2 10\nv 0 0 13\n"
+        "f 5 7 6\nf 5 6 8\nf 5 8 7\nf 6 7 8\n");
+  write("t.yaml", sidecar("t.obj") + "exclude: [Drag_Chute]\n");
+  const Mesh m = load_model((dir_ / "t.yaml").string());
+  expect_tetra(m, 0.4f);
+  EXPECT_EQ(m.parts.size(), 1u);
+  // The same vertices as the body alone in a file of its own (the chute's are gone too).
+  write("b.obj",
+        "o body\nv 0 0 0\nv 1 0 0\nv 0 2 0\nv 0 0 3\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
+  write("b.yaml", sidecar("b.obj"));
+  EXPECT_EQ(m.positions_L.size(), load_model((dir_ / "b.yaml").string()).positions_L.size());
+  EXPECT_TRUE(m.rotation_pivot_L_m.isApprox(m.bounds_L().center()));
+  write("u.yaml", sidecar("t.obj") + "exclude: [drag_shute]\n");
+  EXPECT_THROW(load_model((dir_ / "u.yaml").string()), io::ConfigError);
+  write("w.yaml", sidecar("t.obj") + "exclude: [body, chute]\n");
+  EXPECT_THROW(load_model((dir_ / "w.yaml").string()), io::ConfigError);  // nothing left
+}
+
+TEST(Model, TheSidecarCarriesTheRotationPivotAndTheBoom) {
+  // The KC-135R's are the values the update and the formation had built in; the KC-46A-like
+  // tanker's boom is its mesh's own, and its pivot is the middle of its bounds.
+  const Mesh k = load_model(std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
+  EXPECT_TRUE(k.rotation_pivot_L_m.isApprox(Eigen::Vector3f(-20.0f, 0.0f, 0.0f)));
+  const ModelFormation kf =
+      read_model_formation(std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
+  ASSERT_TRUE(kf.boom_pivot_L_m && kf.boom_length_m && kf.boom_elevation_deg);
+  EXPECT_TRUE(kf.boom_pivot_L_m->isApprox(Eigen::Vector3d(-30.0, 0.0, 1.8)));
+  EXPECT_DOUBLE_EQ(*kf.boom_length_m, 12.0);
+  EXPECT_DOUBLE_EQ(*kf.boom_elevation_deg, 30.0);
+  const Mesh a = load_model(std::string(PRENAV_SOURCE_DIR) + "/assets/kc46a.yaml");
+  EXPECT_TRUE(a.rotation_pivot_L_m.isApprox(a.bounds_L().center()));
+  // Published dimensions: length 50.5 m (nose to tail cone, the boom left out), span 48.1 m.
+  const Eigen::AlignedBox3f b = a.bounds_L_excluding({"boom"});
+  EXPECT_NEAR(b.max().x() - b.min().x(), 50.5f, 0.01f);
+  EXPECT_NEAR(b.max().y() - b.min().y(), 48.1f, 0.01f);
+  const ModelFormation af =
+      read_model_formation(std::string(PRENAV_SOURCE_DIR) + "/assets/kc46a.yaml");
+  ASSERT_TRUE(af.boom_pivot_L_m && af.boom_length_m);
+  // Its boom's hinge lies on its mesh: inside the bounds, in the tail cone's last 10 m.
+  EXPECT_TRUE(b.contains(af.boom_pivot_L_m->cast<float>()));
+  EXPECT_LT(af.boom_pivot_L_m->x(), b.min().x() + 10.0f);
+}
+
 // The FlightGear KC-135 (AC3D, third party, never committed): loaded through a sidecar made
 // here. ../shared/README.md gives its raw box as about 45.5 x 15.9 x 42.0 m (x along the
 // fuselage, y up, z span); the file's +x points aft (its fin sits at +x), so x_L = -x,

@@ -229,7 +229,8 @@ TEST(ImageUpdateConfig, ShippedDefaultsEqualTheBuiltInOnes) {
   EXPECT_EQ(c.gauss_newton.blur_sigma_px, d.gauss_newton.blur_sigma_px);
   EXPECT_TRUE(c.gauss_newton.fd_step.isApprox(d.gauss_newton.fd_step, 1e-9));
   EXPECT_TRUE(c.r_floor_sigma.isApprox(d.r_floor_sigma, 1e-9));
-  EXPECT_TRUE(c.rotation_pivot_L_m.isApprox(d.rotation_pivot_L_m));
+  EXPECT_FALSE(c.rotation_pivot_L_m.has_value());  // unset: the model's (render::Mesh)
+  EXPECT_FALSE(d.rotation_pivot_L_m.has_value());
   EXPECT_EQ(c.thesis.max_iterations, d.thesis.max_iterations);
   EXPECT_DOUBLE_EQ(c.sigma_point.kappa, d.sigma_point.kappa);
   EXPECT_THROW(UpdateConfig::from_config(io::ConfigNode::load_string("serch: thesis\n", "t")),

@@ -19,7 +19,8 @@
 //     duration_s: 20              # transition only
 //     from: precontact            # transition only
 //     to: contact                 # transition only
-//     geometry:                   # optional; every key optional (FormationGeometry defaults)
+//     geometry:                   # optional; every key optional (FormationGeometry defaults;
+//                                 # the boom keys default to the tanker model sidecar's)
 //       boom_pivot_L_m: [-30.0, 0.0, 1.8]
 //       boom_length_m: 12.0
 //       boom_elevation_deg: 30
@@ -40,6 +41,9 @@ LevelFlightConfig read_level_flight_config(const io::ConfigNode& trajectory);
 struct FormationConfig {
   FormationGeometry geometry;
   FormationSchedule schedule;
+  // Whether geometry gave any boom key (boom_pivot_L_m, boom_length_m, boom_elevation_deg):
+  // where none is given the scenario takes the tanker model's (render::read_model_formation).
+  bool boom_given = false;
 };
 
 /// The `formation` mapping.

@@ -118,6 +118,8 @@ class BatchRenderer {
   void update_mesh(const Mesh& mesh);
   int max_tiles() const;
   const RendererConfig& config() const;
+  /// The mesh's rotation pivot (render::Mesh::rotation_pivot_L_m), for the image search.
+  const Eigen::Vector3f& model_rotation_pivot_L_m() const;
   const EglContext& context() const;
 
  private:

@@ -22,6 +22,15 @@
 //                              # move on the real aircraft (the boom about its pivot, control
 //                              # surfaces): their vertices get kArticulatedGroup, which the
 //                              # direct image update leaves out of its fit
+//   exclude: [drag_chute, gear] # optional: parts (name or material substrings) the real
+//                              # aircraft hides in flight; dropped at load (each entry must
+//                              # match a part)
+//   rotation_pivot_L_m: [-20, 0, 0]   # optional: the image search's rotation pivot (its
+//                              # attitude steps turn about it); default the middle of the
+//                              # model's bounds
+//   boom_pivot_L_m: [-30, 0, 1.8]     # optional: the tanker's refuelling boom (the
+//   boom_length_m: 12.0        # formation's contact and pre-contact positions follow from
+//   boom_elevation_deg: 30     # it; a scenario's formation.geometry overrides each)
 //   temperature:               # optional IR emission 0..1 (see batch_renderer.hpp)
 //     default: 0.5             #   for every vertex not matched below
 //     materials: {exhaust: 1.0, nacelle: 0.72}   # material-name substring -> temperature
@@ -34,6 +43,7 @@
 #include <Eigen/Geometry>
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -58,12 +68,28 @@ struct Mesh {
   std::vector<std::uint32_t> indices;  // triangles, 3 per face
   std::vector<MeshPart> parts;
   bool closed_outward = false;  // closed, counter-clockwise from outside: back faces cullable
+  // The image search's rotation pivot (the sidecar's rotation_pivot_L_m, else the middle of
+  // the bounds): attitude steps about it move the silhouette least.
+  Eigen::Vector3f rotation_pivot_L_m = Eigen::Vector3f::Zero();
 
   std::size_t triangle_count() const { return indices.size() / 3; }
   Eigen::AlignedBox3f bounds_L() const;
   /// Bounds of the vertices used by the parts whose material contains none of `excluded`.
   Eigen::AlignedBox3f bounds_L_excluding(const std::vector<std::string>& excluded) const;
 };
+
+/// A vertex farther than this from the model's origin is a broken file (the largest aircraft
+/// is under 90 m long): load_model refuses it.
+inline constexpr float kMaxModelExtent_m = 1000.0f;
+
+/// The boom keys of a model's sidecar (absent ones empty): the formation geometry a tanker
+/// brings with it (dynamics/formation.hpp takes them where the scenario gives none).
+struct ModelFormation {
+  std::optional<Eigen::Vector3d> boom_pivot_L_m;
+  std::optional<double> boom_length_m;
+  std::optional<double> boom_elevation_deg;
+};
+ModelFormation read_model_formation(const std::string& sidecar_yaml_or_model_path);
 
 /// The temperature group of an emission: 0 the airframe (< 0.6), 1 warm engine parts (< 0.8),
 /// 2 the exhaust; group 3 (kArticulatedGroup) is for the sidecar's articulated parts.
@@ -83,8 +109,10 @@ std::vector<float> wing_span_weights(const Mesh& mesh);
 void bend_wings(Mesh& mesh, double tip_deflection_m);
 
 /// Load a model through its sidecar (path ending .yaml/.yml) or a model file with a sidecar
-/// beside it. Throws io::ConfigError for a bad sidecar, std::runtime_error for a file assimp
-/// cannot read or a model without triangles.
+/// beside it. Throws io::ConfigError for a bad sidecar and for a model file that cannot be
+/// used (unreadable, not convertible, no triangles, a vertex not finite or beyond
+/// kMaxModelExtent_m), naming the sidecar's `model` key; std::runtime_error when a model file
+/// has no sidecar.
 Mesh load_model(const std::string& sidecar_yaml_or_model_path);
 
 /// Triangulated, welded, with smooth normals, every node transform applied: the raw mesh in

@@ -41,6 +41,7 @@
 
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -201,8 +202,9 @@ struct UpdateConfig {
   // The searches rotate the lead about this point of the lead frame (m), not about its origin
   // at the nose tip: rotations about the nose mimic translations (a long valley in the cost,
   // the thesis's x-pitch finding), rotations about the middle of the airframe do not. Results
-  // and R are in geo::RelativePose's coordinates all the same.
-  geo::Vec3 rotation_pivot_L_m{-20.0, 0.0, 0.0};
+  // and R are in geo::RelativePose's coordinates all the same. Unset: the model's
+  // (render::Mesh::rotation_pivot_L_m: its sidecar's, else the middle of its bounds).
+  std::optional<geo::Vec3> rotation_pivot_L_m;
   double min_frame_stddev = 2.0;  // 8-bit levels; below: a featureless frame
   double min_correlation = 0.3;   // normalised correlation of the best render and frame
   // Variance floor of R [m^2 x3, rad^2 x3]: what the model and the renderer can represent

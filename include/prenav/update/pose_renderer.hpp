@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include <memory>
+#include <optional>
 #include <vector>
 
 namespace prenav::render {
@@ -43,6 +44,9 @@ class PoseRenderer {
   virtual bool has_geometry() const { return false; }
   /// One pose with its geometry outputs; std::logic_error when !has_geometry().
   virtual GeometryTile render_geometry(const geo::RelativePose& pose);
+  /// The rotation pivot its model brings (render::Mesh::rotation_pivot_L_m), if it has one:
+  /// ImageUpdater's default.
+  virtual std::optional<geo::Vec3> model_rotation_pivot_L_m() const { return std::nullopt; }
 };
 
 /// render::BatchRenderer behind the PoseRenderer interface (no ownership).
@@ -56,6 +60,7 @@ class BatchPoseRenderer : public PoseRenderer {
   render::CameraIntrinsics tile_camera() const override;
   bool has_geometry() const override;
   GeometryTile render_geometry(const geo::RelativePose& pose) override;
+  std::optional<geo::Vec3> model_rotation_pivot_L_m() const override;
 
  private:
   render::BatchRenderer& renderer_;

@@ -22,3 +22,5 @@ temperature:
     inlet: 0.60
     exhaust: 1.00
     boom: 0.45
+# The image search's rotation pivot, then the update's built-in default (now the model's).
+rotation_pivot_L_m: [-20.0, 0.0, 0.0]
