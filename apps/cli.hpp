@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <exception>
 #include <optional>
@@ -37,7 +38,60 @@ inline std::vector<std::string> config_dirs() {
   return dirs;
 }
 
-/// Parse argv into `app`. Empty: go on; otherwise the status main() returns.
+/// Argument checks that say what is allowed ("--runs: must be a positive integer, got 0"),
+/// where CLI11's own ranges print their bounds as 309-digit numbers.
+namespace detail {
+inline CLI::Validator integer_at_least(long long lowest, const char* what) {
+  return CLI::Validator(
+      [lowest, what](std::string& text) -> std::string {
+        std::size_t used = 0;
+        long long v = 0;
+        try {
+          v = std::stoll(text, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used == 0 || used != text.size() || v < lowest || v > 1000000000LL) {
+          return fmt::format("must be {} (at most 1e9), got '{}'", what, text);
+        }
+        return {};
+      },
+      what);
+}
+inline CLI::Validator number_above(double lowest, bool inclusive, const char* what) {
+  return CLI::Validator(
+      [=](std::string& text) -> std::string {
+        std::size_t used = 0;
+        double v = 0.0;
+        try {
+          v = std::stod(text, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used == 0 || used != text.size() || !std::isfinite(v) ||
+            (inclusive ? v < lowest : v <= lowest)) {
+          return fmt::format("must be {}, got '{}'", what, text);
+        }
+        return {};
+      },
+      what);
+}
+}  // namespace detail
+inline CLI::Validator positive_integer() {
+  return detail::integer_at_least(1, "a positive integer");
+}
+inline CLI::Validator nonnegative_integer() {
+  return detail::integer_at_least(0, "an integer >= 0");
+}
+inline CLI::Validator positive_number() {
+  return detail::number_above(0.0, false, "a finite number > 0");
+}
+inline CLI::Validator nonnegative_number() {
+  return detail::number_above(0.0, true, "a finite number >= 0");
+}
+
+/// Parse argv into `app`. Empty: go on; otherwise the status main() returns. A bad argument
+/// is one line, "program: what (see --help)", and kBadInput.
 inline std::optional<int> parse_arguments(CLI::App& app, int argc, char** argv) {
   try {
     app.parse(argc, argv);
@@ -46,7 +100,11 @@ inline std::optional<int> parse_arguments(CLI::App& app, int argc, char** argv) 
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e);
+    std::string program = argc > 0 ? argv[0] : "prenav";
+    if (const auto slash = program.rfind('/'); slash != std::string::npos) {
+      program = program.substr(slash + 1);
+    }
+    fmt::print(stderr, "{}: {} (see --help)\n", program, e.what());
     return kBadInput;
   }
   return std::nullopt;

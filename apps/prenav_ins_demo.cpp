@@ -93,7 +93,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> grades{"h764g", "hg1700"};
   std::string config_dir = PRENAV_SOURCE_DIR "/config";
   app.add_option("--duration", duration_s, "flight time [s]")->check(CLI::Range(1.0, 3000.0));
-  app.add_option("--every", print_every_s, "print interval [s]")->check(CLI::PositiveNumber);
+  app.add_option("--every", print_every_s, "print interval [s]")
+      ->check(prenav::apps::positive_number());
   app.add_option("--seed", seed, "random seed of the IMU errors");
   app.add_option("--grades", grades, "IMU presets (names in config/imu or paths)");
   app.add_option("--config-dir", config_dir, "folder holding imu/<name>.yaml");

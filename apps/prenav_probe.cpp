@@ -60,14 +60,14 @@ int main(int argc, char** argv) {
   app.add_option("scenario", scenario_path, "scenario YAML (its sensor.image and filter)")
       ->required();
   app.add_option("dataset", dataset_dir, "dataset folder with ground truth")->required();
-  app.add_option("--first", first, "first frame index")->check(CLI::NonNegativeNumber);
-  app.add_option("--count", count, "frames")->check(CLI::PositiveNumber);
+  app.add_option("--first", first, "first frame index")->check(apps::nonnegative_integer());
+  app.add_option("--count", count, "frames")->check(apps::positive_integer());
   app.add_option("--prior-sigma-m", prior_m, "prior position sigma per axis (m)")
-      ->check(CLI::PositiveNumber);
+      ->check(apps::positive_number());
   app.add_option("--prior-sigma-deg", prior_deg, "prior attitude sigma per axis (deg)")
-      ->check(CLI::PositiveNumber);
+      ->check(apps::positive_number());
   app.add_option("--offset", offset, "start error, in prior sigmas (0: start at the truth)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(apps::nonnegative_number());
   app.add_option("--seed", seed, "start-error seed");
   app.add_flag("--quiet", quiet, "summary only");
   if (auto rc = apps::parse_arguments(app, argc, argv)) return *rc;

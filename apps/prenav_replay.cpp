@@ -42,6 +42,12 @@ using nlohmann::json;
 
 namespace {
 
+// The TUM files' first line: what their poses are (trajectory tools assume a body's pose in a
+// world frame, which these are not).
+const char* const kTumFrames =
+    "tanker body L relative to receiver body W, in W axes (x fwd, y right, z down): t = p_LW_W "
+    "[m], q = C_L_W (L to W); NOT the receiver's own pose";
+
 using prenav::apps::BadArgument;
 using prenav::apps::kBadInput;
 
@@ -104,7 +110,7 @@ void write_results(const fs::path& out, const prenav::replay::ReplayConfig& conf
   if (realtime) {
     // The estimates once the delayed measurements are in (the live ones went to
     // estimate_realtime_tum.txt as they were made).
-    prenav::io::TumWriter tum((out / "estimate_tum.txt").string());
+    prenav::io::TumWriter tum((out / "estimate_tum.txt").string(), kTumFrames);
     for (std::size_t k = 0; k < r.estimates.size(); ++k) {
       tum.write(r.row_t_ns[k], r.estimates[k].p_LW_W_m, r.estimates[k].C_L_W);
     }
@@ -160,7 +166,9 @@ void write_results(const fs::path& out, const prenav::replay::ReplayConfig& conf
 int main(int argc, char** argv) {
   CLI::App app{
       "Replay a recorded or simulated dataset (ASL/EuRoC layout) through the "
-      "relative-navigation estimator"};
+      "relative-navigation estimator. The TUM files (estimate_tum.txt, truth_tum.txt) hold the "
+      "tanker's pose relative to the receiver body, in receiver body axes (x forward, y right, "
+      "z down; metres): not the receiver's own pose"};
   std::string dataset_dir, config_path, out, policy;
   bool realtime = false, no_plots = false;
   std::optional<double> speed, image_delay;
@@ -171,10 +179,10 @@ int main(int argc, char** argv) {
   app.add_flag("--realtime", realtime,
                "pace at sensor time, image update on its own thread, delayed measurements");
   app.add_option("--speed", speed, "--realtime: sensor seconds per wall second (default 1)")
-      ->check(CLI::PositiveNumber);
+      ->check(prenav::apps::positive_number());
   app.add_option("--image-delay", image_delay,
                  "--realtime: artificial image-processing delay, seconds")
-      ->check(CLI::NonNegativeNumber);
+      ->check(prenav::apps::nonnegative_number());
   app.add_option("--bad-input", policy, "fail (default: the config's) or skip")
       ->check(CLI::IsMember({"fail", "skip"}));
   std::string mavlink_path, ros_path, subject_name = "tanker";
@@ -231,11 +239,12 @@ int main(int argc, char** argv) {
   try {
     fs::create_directories(fs::path(out) / "runs");
     prenav::io::TumWriter tum(
-        (fs::path(out) / (realtime ? "estimate_realtime_tum.txt" : "estimate_tum.txt")).string());
+        (fs::path(out) / (realtime ? "estimate_realtime_tum.txt" : "estimate_tum.txt")).string(),
+        kTumFrames);
     std::unique_ptr<prenav::io::TumWriter> truth_tum;
     if (data.has_truth()) {
-      truth_tum =
-          std::make_unique<prenav::io::TumWriter>((fs::path(out) / "truth_tum.txt").string());
+      truth_tum = std::make_unique<prenav::io::TumWriter>(
+          (fs::path(out) / "truth_tum.txt").string(), kTumFrames);
       for (const prenav::io::TruthRecord& t : data.truth) {
         const prenav::filter::RelativeNavSolution s = prenav::replay::truth_solution(t);
         truth_tum->write(t.t_ns, s.p_LW_W_m, s.C_L_W);

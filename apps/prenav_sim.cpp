@@ -10,9 +10,11 @@
 //
 // Per run DIR/runs/run_NNNN.csv (written as soon as the run finishes), then DIR/summary.json
 // and the plots DIR/plots/*.png (scripts/plot_sim.py, matplotlib). Exit status: 0 done,
-// 2 bad input (a config error names file:line:key), 1 a failure while running, 128 + the
-// signal number after SIGINT or SIGTERM (130, 143): the finished runs' CSVs are kept and
-// DIR/summary.json summarises them, marked "partial": true.
+// 2 bad input (a config error names file:line:key), 1 a failure while running, 3 the ensemble
+// ran but its sensor never had one update applied in any run (every figure is then the
+// unaided inertial solution: said loudly, and summary.json has "no_update_applied": true),
+// 128 + the signal number after SIGINT or SIGTERM (130, 143): the finished runs' CSVs are kept
+// and DIR/summary.json summarises them, marked "partial": true.
 #include <prenav/eval/merge.hpp>
 #include <prenav/eval/run_log.hpp>
 #include <prenav/eval/summary.hpp>
@@ -41,6 +43,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
+
+constexpr int kNoUpdateApplied = 3;  // see the exit statuses above
 
 using prenav::apps::kBadInput;
 
@@ -165,12 +169,12 @@ int main(int argc, char** argv) {
   app.add_option("config", config,
                  "scenario YAML (default: config/scenarios/precontact_nav_realistic.yaml)");
   app.add_option("--runs", runs, "Monte Carlo runs (default: the scenario's, 30)")
-      ->check(CLI::PositiveNumber);
+      ->check(prenav::apps::positive_integer());
   app.add_option("--seed", seed, "ensemble seed (default: the scenario's)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(prenav::apps::nonnegative_integer());
   app.add_option("--out", out, "output folder (default: sim_out/<scenario>)");
   app.add_option("--threads", threads, "runs in parallel (default: the CPU count)")
-      ->check(CLI::PositiveNumber);
+      ->check(prenav::apps::positive_integer());
   app.add_option("--shard", shard_text, "run only shard I of N (0 <= I < N): runs r, r % N == I");
   app.add_option("--merge", merge_dirs, "join the shard output folders into one summary")
       ->expected(1, -1);
@@ -262,8 +266,22 @@ int main(int argc, char** argv) {
   // chose LP_NUM_THREADS).
   if (threads > 1 && std::getenv("LP_NUM_THREADS") == nullptr) setenv("LP_NUM_THREADS", "1", 0);
   const auto t_start = std::chrono::steady_clock::now();
+  // The output folders first: a path that cannot be made is a bad argument, said before any
+  // run starts.
+  for (const auto& [option, folder] :
+       {std::pair<const char*, fs::path>{"--out", fs::path(out) / "runs"},
+        {"--write-dataset", fs::path(dataset_dir)}}) {
+    if (folder.empty()) continue;
+    std::error_code ec;
+    fs::create_directories(folder, ec);
+    if (ec || !fs::is_directory(folder)) {
+      fmt::print(stderr, "prenav_sim: {}: cannot create the folder '{}': {}\n", option,
+                 folder.string(), ec ? ec.message() : "a file of that name is in the way");
+      return kBadInput;
+    }
+  }
+  std::atomic<int> finished{0};
   try {
-    fs::create_directories(fs::path(out) / "runs");
     fmt::print("prenav_sim: {} ({}), {} of {} runs, seed {}, {} thread(s) -> {}\n", scenario.name,
                config, indices.size(), scenario.runs, scenario.seed, threads, out);
     const prenav::sim::MonteCarlo mc(scenario);
@@ -274,6 +292,7 @@ int main(int argc, char** argv) {
       prenav::eval::write_run_csv(
           (fs::path(out) / "runs" / prenav::eval::run_file_name(r.run_index)).string(),
           scenario.name, r);
+      ++finished;
       bar.tick();
     };
     std::vector<prenav::eval::RunResult> results;
@@ -304,6 +323,11 @@ int main(int argc, char** argv) {
           signo == SIGINT ? "SIGINT" : (signo == SIGTERM ? "SIGTERM" : "signal");
       summary["runs_requested"] = indices.size();
     }
+    // A sensor that never had one update applied: the figures are the free-inertial run's.
+    const bool none_applied = scenario.sensor != prenav::sim::SensorKind::kNone &&
+                              !results.empty() && summary.contains("updates") &&
+                              summary["updates"].value("applied", 0) == 0;
+    if (none_applied) summary["no_update_applied"] = true;
     prenav::eval::write_json((fs::path(out) / "summary.json").string(), summary);
     if (interrupted) {
       fmt::print(stderr,
@@ -314,12 +338,27 @@ int main(int argc, char** argv) {
       return 128 + (g_signal != 0 ? static_cast<int>(g_signal) : SIGINT);
     }
     print_summary(summary);
+    if (none_applied) {
+      fmt::print(stderr,
+                 "\nprenav_sim: NO UPDATE WAS APPLIED in any of the {} runs: the {} sensor's "
+                 "every measurement was refused, so every figure above is the unaided inertial "
+                 "solution, not the estimator's (see the update counts)\n",
+                 results.size(),
+                 scenario.sensor == prenav::sim::SensorKind::kImage ? "image" : "synthetic");
+      if (!no_plots) make_plots(out, plot_script);
+      return kNoUpdateApplied;
+    }
   } catch (const prenav::io::ConfigError& e) {
     // A model sidecar is read when the ensemble starts.
     fmt::print(stderr, "\nprenav_sim: {}\n", e.what());
     return kBadInput;
   } catch (const std::exception& e) {
-    fmt::print(stderr, "\nprenav_sim: {} (finished runs are kept in {}/runs)\n", e.what(), out);
+    if (finished > 0) {
+      fmt::print(stderr, "\nprenav_sim: {} ({} finished run(s) are kept in {}/runs)\n", e.what(),
+                 finished.load(), out);
+    } else {
+      fmt::print(stderr, "\nprenav_sim: {} (no run had finished)\n", e.what());
+    }
     return 1;
   }
   if (!no_plots) make_plots(out, plot_script);

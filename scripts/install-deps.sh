@@ -5,6 +5,7 @@
 #   scripts/install-deps.sh              the build, the tests, the plots
 #   scripts/install-deps.sh --robustness also clang and libFuzzer, for scripts/ci-robustness.sh
 #                                        (the sanitizer build and the fuzz targets)
+#   scripts/install-deps.sh --slurm      also Slurm and munge, for scripts/slurm-local-test.sh
 set -euo pipefail
 
 packages=(
@@ -25,7 +26,8 @@ packages=(
 for arg in "$@"; do
   case "$arg" in
     --robustness) packages+=(clang-14 libclang-rt-14-dev) ;;
-    *) echo "install-deps.sh: unknown argument '$arg' (expected --robustness)" >&2; exit 2 ;;
+    --slurm) packages+=(slurm-wlm munge) ;;
+    *) echo "install-deps.sh: unknown argument '$arg' (expected --robustness or --slurm)" >&2; exit 2 ;;
   esac
 done
 

@@ -44,6 +44,15 @@ if(TARGET prenav_python)
     ENVIRONMENT "PYTHONPATH=${PRENAV_PYTHON_DIR};PRENAV_TEST_OUTPUT=${PROJECT_BINARY_DIR}/test_output/python")
 endif()
 
+# README's Slurm job array on a one-node Slurm started on this machine (issue 14): about 3
+# minutes and root, so only when asked for (-DPRENAV_SLURM_TEST=ON; ctest -L slurm).
+option(PRENAV_SLURM_TEST "Test README's Slurm job array on a local one-node Slurm" OFF)
+if(PRENAV_SLURM_TEST)
+  add_test(NAME slurm_job_array
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/slurm-local-test.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(slurm_job_array PROPERTIES LABELS slurm TIMEOUT 1200)
+endif()
+
 if(PRENAV_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   file(GLOB benches CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)

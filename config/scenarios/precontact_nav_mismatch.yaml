@@ -1,9 +1,13 @@
 # Thesis section 4.2 Monte Carlo scenario; see include/prenav/sim/scenario.hpp for every key.
-# New: model mismatch (as in the flight test): the truth images show a different KC-135 model
-# (../shared/models/flightgear-kc135/KC135.ac through config/models/kc135_flightgear.yaml).
+# A stress case, not a result (issue 12): precontact_nav_realistic with truth frames drawn from
+# another airframe's model, the third-party FlightGear KC-135 in ../shared (never committed;
+# config/models/kc135_flightgear.yaml scales it to the real 39.88 m span), while the filter
+# predicts with our own generated KC-135R. Its shape differs from ours by decimetres to metres
+# (engines, fin, tail cone), far beyond what the consider terms carry: the update must refuse
+# (or cover) what it cannot fit, and the filter must then say it is on inertia alone.
 scenario:
   name: precontact_nav_mismatch
-  description: "pre-contact, H764-G, truth images of the FlightGear KC-135 model, predictions of kc135r"
+  description: "stress: truth frames from the FlightGear KC-135, prediction from our KC-135R"
   duration_s: 60
   runs: 30
   seed: 1
@@ -34,11 +38,26 @@ filter:
     tau_pitch_s: 10
     sigma_pitch_deg: 0.3
     g_m_per_s2: 9.80665
+  consider:                 # what the filter knows of its calibration and model (Schmidt-Kalman)
+    boresight_sigma_deg: 0.05
+    focal_sigma: 0.002
+    principal_point_sigma_px: 0.5
+    distortion_sigma: 0.05
+    model_scale_sigma: 0.003
+    # What the airframe's shape leaves in the fit, calibrated on another seed (1001, 30 runs,
+    # scripts/measurement_errors.py --pose-bias: the per-run means less what the calibration
+    # and scale terms carry; camera axes x right, y down, z along the boresight). The
+    # frame-to-frame part is left to R and the lead model: carried here too it made the NIS 3.8.
+    pose_bias_sigma_m: [0.034, 0.097, 0.103]
+    pose_bias_sigma_deg: [0.176, 0.083, 0.080]
+    pose_bias_tau_s: 600
   initial_uncertainty:      # Table 4.2
     position_m: 5.0
     velocity_m_per_s: 0.1
     roll_pitch_deg: 1.0
     heading_deg: 5.0
+initial_error:              # the estimate starts off the truth by a draw from P0 (Table 4.2)
+  from_covariance: true
 sensor:
   type: image
   rate_hz: 1
@@ -47,7 +66,6 @@ sensor:
     sigma_attitude_deg: [0.1, 0.1, 0.1]
   image:
     model: ../../assets/kc135r.yaml
-    truth_model: ../models/kc135_flightgear.yaml   # the "real" tanker differs from the prediction
     renderer:
       camera:               # 320x256 LWIR imager, 50 deg horizontal field of view
         fx_px: 343.1
@@ -56,21 +74,61 @@ sensor:
         cy_px: 127.5
         width_px: 320
         height_px: 256
+        distortion_model: radtan
+        distortion_coefficients: [-0.08, 0.01, 0.0, 0.0]
       near_m: 1.0
       far_m: 500.0
       max_tiles: 16
     update:
-      search: gauss_newton
-      model_scale_sigma: 0.1          # the FlightGear airframe is ~10% larger than kc135r
-      model_attitude_sigma_deg: 1.5   # its tail and nacelles tilt the best fit (measured ~1 deg)
-      occlusion:            # off: the check cannot tell an unmodelled airframe from an
-        enabled: false      # occluder (with it on, 495 of 590 frames were refused as occluded)
-      metric:
-        metric: ssd
-        blur_sigma_px: 1.0
-    jitter:                 # section 4.2: small airframe motion in the truth images
-      sigma_position_m: [0.01, 0.01, 0.01]
-      sigma_attitude_deg: [0.02, 0.02, 0.02]
-      add_to_R: true
-    noise_sigma: 0
-    blur_sigma_px: 0
+      search: direct          # update/image_update.hpp: photometric model, robust weights
+      gauss_newton:           # its levels: the finest at half resolution, 4x faster than full
+        downscales: [8, 4, 2] # (the white error grows, the systematic ones dominate)
+        max_iterations: [8, 6, 8]
+        blur_sigma_px: [2.0, 1.5, 1.0]
+        prealign_min_sigma_m: 0.5   # silhouette pre-alignment and multi-start from 0.5 m up
+    truth:
+      model: ../models/kc135_flightgear.yaml   # needs ../shared (see ../shared/README.md)
+      airframe:
+        scale_sigma: 0.003
+        wing_tip_deflection_m: 0.0   # beyond the model's 1-g bend (assets/kc135r.yaml: 0.8 m)
+        wing_tip_deflection_sigma_m: 0.3
+        wing_flex_sigma_m: 0.1
+        control_surface_sigma_deg: 1.5
+        boom_elevation_sigma_deg: 2
+        boom_azimuth_sigma_deg: 2
+        boom_extension_sigma_m: 0.5
+        shape_sigma_m: 0.05
+      ir:
+        temperature_sigma: 0.04
+        engine_sigma: 0.06
+        sun_gradient: 0.05
+        gamma_sigma: 0.05
+      sensor:
+        supersample: 3
+        blur_sigma_px: 0.7
+        noise_sigma: 3
+        fixed_gain_sigma: 0.01
+        fixed_offset_sigma: 1.5
+        gain_drift_sigma: 0.02
+        offset_drift_sigma: 2
+        agc: true
+        dead_pixels: 6
+      optics:
+        focal_sigma: 0.002
+        principal_point_sigma_px: 0.5
+        boresight_sigma_deg: 0.05
+        lever_arm_sigma_m: 0.002
+        time_offset_sigma_s: 0.001
+        distortion_sigma: 0.05
+      background:
+        sky_zenith: 20
+        sky_horizon: 70
+        ground: 95
+        cloud_cover: 0.35
+        cloud_contrast: 35
+      motion:
+        lead: true
+        receiver_position_sigma_m: [0.5, 0.3, 0.3]
+        receiver_attitude_sigma_deg: [0.5, 0.5, 0.5]
+        turbulence_position_sigma_m: 0.05
+        turbulence_attitude_sigma_deg: 0.1

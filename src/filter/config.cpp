@@ -65,7 +65,21 @@ FilterConfig load_filter_config(const io::ConfigNode& node,
   c.update_iterations = node.get_int_in_range_or("update_iterations", 1, 50, c.update_iterations);
   std::string preset;
   try {
-    preset = ins::find_imu_preset(node.get_string("imu_preset"), config_dirs);
+    // A path is the file's own, like every path in a config file: relative to its folder.
+    std::string name = node.get_string("imu_preset");
+    const std::filesystem::path as_path(name);
+    const bool is_path = name.find('/') != std::string::npos || as_path.extension() == ".yaml";
+    if (is_path && as_path.is_relative() && !node.file().empty()) {
+      const std::filesystem::path resolved =
+          (std::filesystem::path(node.file()).parent_path() / as_path).lexically_normal();
+      std::error_code ec;
+      if (!std::filesystem::is_regular_file(resolved, ec)) {
+        node.fail("imu_preset", "no such file '" + resolved.string() + "' (a path in " +
+                                    node.file() + " is relative to its folder)");
+      }
+      name = resolved.string();
+    }
+    preset = ins::find_imu_preset(name, config_dirs);
   } catch (const io::ConfigError&) {
     throw;
   } catch (const std::runtime_error& e) {

@@ -22,9 +22,10 @@ std::string tum_line(std::int64_t t_ns, const Eigen::Vector3d& p, const Eigen::M
                      fmt17(q.y()), fmt17(q.z()), fmt17(q.w()));
 }
 
-TumWriter::TumWriter(const std::string& path) {
+TumWriter::TumWriter(const std::string& path, const std::string& frames) {
   f_ = std::fopen(path.c_str(), "w");
   if (f_ == nullptr) throw std::runtime_error("cannot write " + path);
+  if (!frames.empty()) std::fprintf(f_, "# %s\n", frames.c_str());
   std::fputs("# timestamp tx ty tz qx qy qz qw\n", f_);
   std::fflush(f_);
 }

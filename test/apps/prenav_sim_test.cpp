@@ -116,3 +116,90 @@ TEST(PrenavSimApp, MergedShardsEqualTheUnshardedRun) {
 }
 
 }  // namespace
+
+// ---- issue 14: bad input that got through -------------------------------------------------
+
+namespace {
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), {}};
+}
+
+}  // namespace
+
+TEST(PrenavSimApp, RangeMessagesSayWhatIsAllowed) {
+  for (const std::string bad : {"--runs 0", "--runs -1", "--threads 0", "--seed -1"}) {
+    const Result r = run(synthetic_scenario() + " --no-plots " + bad);
+    EXPECT_EQ(r.status, 2) << bad << "\n" << r.output;
+    const std::string option = bad.substr(0, bad.find(' '));
+    EXPECT_NE(r.output.find("prenav_sim: " + option + ": must be"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("1797"), std::string::npos) << r.output;  // no 309-digit bound
+  }
+}
+
+TEST(PrenavSimApp, AnOutputFolderThatCannotBeMadeIsABadArgumentBeforeAnyRun) {
+  const fs::path file = kWork / "a_file";
+  fs::create_directories(kWork);
+  std::ofstream(file) << "x";
+  for (const std::string option : {"--out", "--write-dataset"}) {
+    const Result r = run(synthetic_scenario() + " --no-plots " + option + " " + file.string() +
+                         (option == "--out" ? "" : " --out " + (kWork / "ok").string()));
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_NE(r.output.find(option + ": cannot create"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("finished runs are kept"), std::string::npos) << r.output;
+  }
+}
+
+TEST(PrenavSimApp, TextThatIsNotUtf8IsRefusedAndTheGoodSummaryThereSurvives) {
+  // The ensemble used to run, then fail writing summary.json (exit 1).
+  const fs::path out = kWork / "utf8";
+  ASSERT_EQ(run(synthetic_scenario() + " --no-plots --out " + out.string()).status, 0);
+  const std::string good = slurp(out / "summary.json");
+  ASSERT_FALSE(good.empty());
+  const std::string path = synthetic_scenario("straight and level", "straight and level \xe9t\xe9");
+  const Result r = run(path + " --no-plots --out " + out.string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find(path + ":5: scenario.description"), std::string::npos) << r.output;
+  EXPECT_EQ(slurp(out / "summary.json"), good);
+}
+
+TEST(PrenavSimApp, ADirectoryAsTheConfigIsSaidToBeOne) {
+  fs::create_directories(kWork / "a_folder");
+  const Result r = run((kWork / "a_folder").string() + " --no-plots");
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("is a directory"), std::string::npos) << r.output;
+}
+
+TEST(PrenavSimApp, ABrokenModelExitsTwoNamingTheSidecarsModelKey) {
+  fs::create_directories(kWork);
+  std::ofstream(kWork / "nan.obj") << "v nan nan nan\nv nan nan nan\nv nan nan nan\nf 1 2 3\n";
+  std::ofstream(kWork / "nan.yaml")
+      << "model: nan.obj\nmetres_per_unit: 1\naxes_L: \"x y z\"\norigin_file: [0, 0, 0]\n";
+  const std::string path = synthetic_scenario("type: synthetic", "type: image");
+  std::string t = slurp(path);
+  replace_once(t, std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml",
+               (kWork / "nan.yaml").string());
+  std::ofstream(path) << t;
+  const Result r = run(path + " --no-plots --out " + (kWork / "nan_out").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find((kWork / "nan.yaml").string() + ":1: model"), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("not a finite point"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("finished runs are kept"), std::string::npos) << r.output;
+}
+
+TEST(PrenavSimApp, AnEnsembleWithoutOneAppliedUpdateSaysSoAndExitsThree) {
+  // Every frame blank from the start: the synthetic sensor never measures.
+  std::string path = synthetic_scenario();
+  std::string t = slurp(path);
+  t += "faults:\n  start_s: 0\n  blank:\n    probability: 1.0\n    level: 0\n";
+  std::ofstream(path) << t;
+  const fs::path out = kWork / "none_applied";
+  const Result r = run(path + " --no-plots --out " + out.string());
+  EXPECT_EQ(r.status, 3) << r.output;
+  EXPECT_NE(r.output.find("NO UPDATE WAS APPLIED"), std::string::npos) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(slurp(out / "summary.json"));
+  EXPECT_TRUE(j.value("no_update_applied", false)) << j.dump(2);
+  EXPECT_TRUE(j["nis"]["mean"].is_null()) << j["nis"].dump();  // not computed: null, not 0
+}

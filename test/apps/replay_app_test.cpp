@@ -86,18 +86,21 @@ TEST(PrenavReplayApp, ReplaysADatasetWithTruthIntoTumCsvAndSummary) {
   const Result r =
       run(d.string() + " --config " + kScenario + " --out " + out.string() + " --no-plots");
   ASSERT_EQ(r.status, 0) << r.output;
-  // One TUM line per logged epoch (t0 and the 4 truth epochs) after the comment line; the
+  // One TUM line per logged epoch (t0 and the 4 truth epochs) after the two comment lines
+  // (issue 14: the first names the frames - these are not the receiver's own poses); the
   // receiver sits behind and below the tanker: the tanker is ahead (x > 0) and above (z < 0).
   const std::vector<std::string> tum = lines_of(out / "estimate_tum.txt");
-  ASSERT_EQ(tum.size(), 6u) << r.output;
-  EXPECT_EQ(tum[0].substr(0, 1), "#");
-  std::istringstream l(tum[1]);
+  ASSERT_EQ(tum.size(), 7u) << r.output;
+  EXPECT_NE(tum[0].find("tanker body L relative to receiver body W"), std::string::npos) << tum[0];
+  EXPECT_NE(tum[0].find("NOT the receiver's own pose"), std::string::npos) << tum[0];
+  EXPECT_EQ(tum[1], "# timestamp tx ty tz qx qy qz qw");
+  std::istringstream l(tum[2]);
   double t, x, y, z, qx, qy, qz, qw;
-  ASSERT_TRUE(l >> t >> x >> y >> z >> qx >> qy >> qz >> qw) << tum[1];
+  ASSERT_TRUE(l >> t >> x >> y >> z >> qx >> qy >> qz >> qw) << tum[2];
   EXPECT_GT(x, 0.0);
   EXPECT_LT(z, 0.0);
   EXPECT_NEAR(qx * qx + qy * qy + qz * qz + qw * qw, 1.0, 1e-12);
-  EXPECT_EQ(lines_of(out / "truth_tum.txt").size(), 6u);
+  EXPECT_EQ(lines_of(out / "truth_tum.txt").size(), 7u);
   EXPECT_EQ(lines_of(out / "runs" / "run_0000.csv").size(), 7u);  // comment, header, 5 rows
   const nlohmann::json j = summary(out);
   EXPECT_EQ(j["replay"]["rows"].get<int>(), 5);
@@ -171,8 +174,8 @@ TEST(PrenavReplayApp, BadDataFailsWithFileAndLineKeepingEarlierResultsOrIsSkippe
   Result r = run(d.string() + " --config " + kScenario + " --out " + out.string() + " --no-plots");
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_NE(r.output.find("imu0/data.csv:121: "), std::string::npos) << r.output;
-  // The epochs before it (t0, 0.5 s, 1.0 s) were replayed and written.
-  EXPECT_EQ(lines_of(out / "estimate_tum.txt").size(), 4u);
+  // The epochs before it (t0, 0.5 s, 1.0 s) were replayed and written (after 2 comment lines).
+  EXPECT_EQ(lines_of(out / "estimate_tum.txt").size(), 5u);
   EXPECT_EQ(lines_of(out / "runs" / "run_0000.csv").size(), 5u);
   EXPECT_FALSE(summary(out)["replay"]["stopped_at"].is_null());
 

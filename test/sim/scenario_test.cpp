@@ -21,6 +21,7 @@ TEST(Scenario, EveryShippedScenarioReads) {
   int n = 0;
   for (const auto& e : fs::directory_iterator(kScenarios)) {
     if (e.path().extension() != ".yaml") continue;
+    if (e.path().filename().string()[0] == '.') continue;  // a script's temporary copy
     SCOPED_TRACE(e.path().string());
     const Scenario s = read_scenario(e.path().string(), dirs());
     EXPECT_EQ(s.name, e.path().stem().string());  // output folders are named after the file
@@ -105,6 +106,49 @@ TEST(Scenario, NegativeRunsAndShortTrajectoryAreRefused) {
   } catch (const io::ConfigError& e) {
     EXPECT_EQ(e.key(), "trajectory.duration_s");
   }
+}
+
+}  // namespace
+}  // namespace prenav::sim
+
+namespace prenav::sim {
+namespace {
+
+// Issue 14: an imu_preset given as a path was resolved against the current directory, while
+// model paths were resolved against the scenario file, and its error lost the scenario's line.
+TEST(Scenario, AnImuPresetPathIsRelativeToTheScenarioFile) {
+  std::ifstream f(kScenarios + "/precontact_nav.yaml");
+  std::string t(std::istreambuf_iterator<char>(f), {});
+  const auto swap = [&](const std::string& a, const std::string& b) {
+    const auto p = t.find(a);
+    ASSERT_NE(p, std::string::npos) << a;
+    t.replace(p, a.size(), b);
+  };
+  swap("imu_preset: h764g", "imu_preset: presets/my_grade.yaml");
+  swap("../../assets/kc135r.yaml", std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
+  const std::string path = write_temp("imu_path.yaml", t);
+  const fs::path presets = fs::path(path).parent_path() / "presets";
+  fs::create_directories(presets);
+  fs::copy_file(std::string(PRENAV_SOURCE_DIR) + "/config/imu/h764g.yaml",
+                presets / "my_grade.yaml", fs::copy_options::overwrite_existing);
+  // Read from another working directory: the path is the file's, not the shell's.
+  const fs::path cwd = fs::current_path();
+  fs::current_path(fs::temp_directory_path());
+  const Scenario s = read_scenario(path, dirs());
+  EXPECT_EQ(s.filter.imu.name, "H764-G");
+  fs::remove(presets / "my_grade.yaml");
+  try {
+    read_scenario(path, dirs());
+    ADD_FAILURE() << "a missing preset file was accepted";
+  } catch (const io::ConfigError& e) {
+    EXPECT_EQ(e.file(), path) << e.what();
+    EXPECT_EQ(e.key(), "filter.imu_preset") << e.what();
+    EXPECT_GT(e.line(), 0) << e.what();
+    EXPECT_NE(std::string(e.what()).find((presets / "my_grade.yaml").lexically_normal().string()),
+              std::string::npos)
+        << e.what();
+  }
+  fs::current_path(cwd);
 }
 
 }  // namespace

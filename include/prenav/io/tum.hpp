@@ -13,7 +13,9 @@ namespace prenav::io {
 /// that stops keeps what it wrote.
 class TumWriter {
  public:
-  explicit TumWriter(const std::string& path);  // std::runtime_error when it cannot be opened
+  /// std::runtime_error when it cannot be opened. `frames`, when given, is written first as a
+  /// comment line: what the poses are (trajectory tools skip '#' lines).
+  explicit TumWriter(const std::string& path, const std::string& frames = "");
   ~TumWriter();
   TumWriter(const TumWriter&) = delete;
   TumWriter& operator=(const TumWriter&) = delete;

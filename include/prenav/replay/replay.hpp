@@ -16,8 +16,14 @@
 // revised when a delayed measurement from before them comes in (ReplayResult::run). With the
 // frame policy queue_one a frame captured while another is measured waits for it, so its
 // search starts from the prior the offline replay gives it: once every result is in, the
-// revised rows equal the offline replay's, number for number. A drop policy instead refuses
-// such a frame (dropped_busy), and the rows then differ by what that frame would have added.
+// revised rows equal the offline replay's, number for number - provided no frame was lost on
+// the way. A frame is lost when a drop policy refuses it (dropped_busy), when a third frame
+// comes while one is measured and one waits (queue_one holds one; dropped_busy too), or when
+// its result comes after the history it belongs to was trimmed (too_late); the replay reports
+// each count, and with any of them non-zero the rows differ by what the lost frames would have
+// added (millimetres to metres: a lost frame is a missing update). Measured: a 60 s
+// precontact_nav_realistic dataset replayed at 2x sensor speed lost none and ended equal to
+// the offline replay (largest difference 0 m); at 40x it lost 48 of 59 frames.
 #include <prenav/eval/run_log.hpp>
 #include <prenav/eval/summary.hpp>
 #include <prenav/io/dataset.hpp>
