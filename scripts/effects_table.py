@@ -10,7 +10,10 @@ collects their summaries:
                background, motion)
   all          the scenario as shipped
 The estimator's configuration (filter, consider parameters, image update) is the scenario's
-in every variant. With --sweep it also runs each effect alone at several multiples of its
+in every variant. Every variant keeps the sensor's white noise (truth.sensor.noise_sigma):
+without it the frames of a tanker held still are bit-identical from frame to frame, and the
+navigator's repeated-frame check rightly refuses them as a stuck buffer (a real camera's
+frames never repeat). With --sweep it also runs each effect alone at several multiples of its
 magnitudes (sigmas, deflections, contrasts, noise...; correlation times and sky levels stay)
 and draws the error and NEES against the multiple.
 
@@ -52,15 +55,24 @@ def scaled(block, k):
     return out
 
 
+def white_noise(doc):
+    return doc["sensor"]["image"]["truth"].get("sensor", {}).get("noise_sigma", 0.0)
+
+
 def variant(doc, keep=None, k=1.0, drop_truth=False):
     d = copy.deepcopy(doc)
     img = d["sensor"]["image"]
+    noise = white_noise(doc)
     if drop_truth:
         img.pop("truth", None)
+        if noise > 0:
+            img["noise_sigma"] = noise
         return d
     if keep is not None:
         truth = img["truth"]
         img["truth"] = {keep: scaled(truth[keep], k)} if keep in truth else {}
+        if keep != "sensor" and noise > 0:
+            img["truth"]["sensor"] = {"noise_sigma": noise}
     return d
 
 
@@ -130,6 +142,8 @@ def main():
     for n in names:
         label = "same-model frames (inverse crime)" if n == "same_model" else (
             "all effects (as shipped)" if n == "all" else f"{n} alone")
+        if n not in ("all", "sensor") and white_noise(doc) > 0:
+            label += f" + noise {white_noise(doc):g}"
         lines.append(row(label, results[n]))
     with open(os.path.join(a.out, "table.md"), "w") as f:
         f.write("\n".join(lines) + "\n")

@@ -12,6 +12,7 @@
 #include <prenav/render/model.hpp>
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/truth_frames.hpp>
+#include <prenav/vision/undistort.hpp>
 
 #include <Eigen/Cholesky>
 #include <opencv2/imgproc.hpp>
@@ -196,9 +197,16 @@ class SensorRig {
     tc.downscale = 1;
     tc.max_tiles = 1;
     truth_renderer_ = std::make_unique<render::BatchRenderer>(tc, truth);
+    // Same-model frames through the calibrated lens itself, so that they are what the filter
+    // believes its camera takes (the navigator undistorts every frame with that lens).
+    if (c.renderer.camera.distorted()) lens_ = vision::pinhole_positions(c.renderer.camera);
   }
   cv::Mat render_truth(const geo::RelativePose& pose) {
-    return truth_renderer_->render({pose}).tile(0).clone();
+    const cv::Mat pinhole = truth_renderer_->render({pose}).tile(0);
+    if (lens_.empty()) return pinhole.clone();
+    cv::Mat frame;
+    cv::remap(pinhole, frame, lens_, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    return frame;
   }
   nav::FrameMeasurer* measurer() { return measurer_.get(); }
   TruthFrames* truth_frames() { return truth_frames_.get(); }
@@ -206,6 +214,7 @@ class SensorRig {
  private:
   std::unique_ptr<nav::FrameMeasurer> measurer_;
   std::unique_ptr<render::BatchRenderer> truth_renderer_;
+  cv::Mat lens_;  // render_truth's lens (vision::pinhole_positions); empty without distortion
   std::unique_ptr<TruthFrames> truth_frames_;
 };
 

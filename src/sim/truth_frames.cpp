@@ -380,15 +380,18 @@ struct TruthFrames::Impl {
     const int W = camera.width, H = camera.height;
     const bool lens = c.distorted();
     const cv::Matx33d K(c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+    const cv::TermCriteria kConverged(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12);
     const auto undistort = [&](const std::vector<cv::Point2d>& px) {
       std::vector<cv::Point2d> n;
       if (!lens) {
         n.reserve(px.size());
         for (const cv::Point2d& p : px) n.emplace_back((p.x - c.cx) / c.fx, (p.y - c.cy) / c.fy);
       } else if (c.distortion == render::DistortionModel::kEquidistant) {
-        cv::fisheye::undistortPoints(px, n, K, D_of(c));
+        cv::fisheye::undistortPoints(px, n, K, D_of(c), cv::noArray(), cv::noArray(), kConverged);
       } else {
-        cv::undistortPoints(px, n, K, D_of(c));
+        // Iterated to convergence: the true lens is exactly its model (OpenCV's default 5
+        // iterations leave up to 0.3 px near the corners, an error no lens has).
+        cv::undistortPoints(px, n, K, D_of(c), cv::noArray(), cv::noArray(), kConverged);
       }
       return n;
     };

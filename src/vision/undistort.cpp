@@ -3,6 +3,8 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <vector>
+
 namespace prenav::vision {
 
 namespace {
@@ -47,12 +49,38 @@ cv::Mat distorted_positions(const render::CameraIntrinsics& camera) {
   cv::Mat m1, m2;
   const cv::Matx33d K = K_of(camera);
   if (camera.distortion == render::DistortionModel::kEquidistant) {
-    cv::fisheye::initUndistortRectifyMap(K, D_of(camera), cv::Matx33d::eye(), K, size, CV_32FC2, m1,
+    // OpenCV's fisheye maps come as separate x and y planes (it refuses CV_32FC2).
+    cv::fisheye::initUndistortRectifyMap(K, D_of(camera), cv::Matx33d::eye(), K, size, CV_32F, m1,
                                          m2);
+    cv::Mat xy;
+    cv::merge(std::vector<cv::Mat>{m1, m2}, xy);
+    return xy;
   } else {
     cv::initUndistortRectifyMap(K, D_of(camera), cv::Matx33d::eye(), K, size, CV_32FC2, m1, m2);
   }
   return m1;
+}
+
+cv::Mat pinhole_positions(const render::CameraIntrinsics& camera) {
+  std::vector<cv::Point2f> px;
+  px.reserve(static_cast<std::size_t>(camera.width) * static_cast<std::size_t>(camera.height));
+  for (int v = 0; v < camera.height; ++v) {
+    for (int u = 0; u < camera.width; ++u)
+      px.emplace_back(static_cast<float>(u), static_cast<float>(v));
+  }
+  std::vector<cv::Point2f> out;
+  const cv::Matx33d K = K_of(camera);
+  if (camera.distortion == render::DistortionModel::kEquidistant) {
+    cv::fisheye::undistortPoints(
+        px, out, K, D_of(camera), cv::noArray(), K,
+        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
+  } else {
+    // Iterated to convergence: OpenCV's default 5 iterations leave 0.3 px near the corners.
+    cv::undistortPoints(
+        px, out, K, D_of(camera), cv::noArray(), K,
+        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-10));
+  }
+  return cv::Mat(camera.height, camera.width, CV_32FC2, out.data()).clone();
 }
 
 }  // namespace prenav::vision

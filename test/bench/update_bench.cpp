@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <numeric>
 #include <random>
 #include <vector>
 
@@ -30,16 +31,32 @@ struct Rig {
   std::unique_ptr<RendererPyramid> pyramid;
 };
 
-Rig& rig() {
-  static Rig* r = [] {
-    auto* rig = new Rig;
-    rig->mesh = render::load_model(std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
+// The atlas searches' pyramid (full resolution, 1/2, 1/4), or the direct search's: the
+// realistic scenarios' levels 1/8, 1/4, 1/2 with geometry outputs.
+Rig& rig(bool direct = false) {
+  static Rig* rigs[2] = {nullptr, nullptr};
+  Rig*& r = rigs[direct ? 1 : 0];
+  if (r == nullptr) {
+    r = new Rig;
+    r->mesh = render::load_model(std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml");
     render::RendererConfig config;
     config.camera = testing::test_camera();
-    rig->pyramid = std::make_unique<RendererPyramid>(config, rig->mesh, std::vector<int>{1, 2, 4});
-    return rig;
-  }();
+    config.geometry_outputs = direct;
+    r->pyramid = std::make_unique<RendererPyramid>(
+        config, r->mesh, direct ? std::vector<int>{2, 4, 8} : std::vector<int>{1, 2, 4});
+  }
   return *r;
+}
+
+// The realistic scenarios' direct search (config/scenarios/*_realistic.yaml).
+UpdateConfig direct_config() {
+  UpdateConfig c;
+  c.search = SearchKind::kDirect;
+  c.gauss_newton.downscales = {8, 4, 2};
+  c.gauss_newton.max_iterations = {8, 6, 8};
+  c.gauss_newton.blur_sigma_px = {2.0, 1.5, 1.0};
+  c.gauss_newton.prealign_min_sigma_m = 0.5;
+  return c;
 }
 
 geo::RelativePose truth_of(int position) {
@@ -73,11 +90,13 @@ BENCHMARK(BM_Score13)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 // errors drawn from a 0.1 m / 0.2 deg prior (fixed seed, a new draw every update) with that
 // prior as the covariance. Tracking is the real-time regime (the EKF updates on its prior).
 void BM_ImageUpdate(benchmark::State& state) {
-  UpdateConfig cfg;
+  const bool direct = static_cast<SearchKind>(state.range(0)) == SearchKind::kDirect;
+  UpdateConfig cfg = direct ? direct_config() : UpdateConfig{};
   cfg.search = static_cast<SearchKind>(state.range(0));
   const geo::RelativePose truth = truth_of(static_cast<int>(state.range(1)));
   const bool tracking = state.range(2) == 1;
-  ImageUpdater updater(cfg, rig().pyramid->levels());
+  ImageUpdater updater(cfg, rig(direct).pyramid->levels());
+  // The frame at full resolution (the atlas rig's finest level).
   const cv::Mat frame = rig().pyramid->levels()[0]->render({truth})[0].clone();
   const double sigma_m = tracking ? 0.1 : 2.5, sigma_deg = tracking ? 0.2 : 2.5;
   geo::Vec6 sigma;
@@ -87,6 +106,7 @@ void BM_ImageUpdate(benchmark::State& state) {
   std::mt19937_64 rng(5);
   std::normal_distribution<double> normal(0.0, 1.0);
   double tiles = 0, calls = 0, iterations = 0, err_m = 0, err_deg = 0, failures = 0, n = 0;
+  double render_ms = 0;
   std::vector<double> latency_ms, errors_m, errors_deg;
   for (auto _ : state) {
     geo::Vec6 offset = testing::test_offset();
@@ -97,6 +117,7 @@ void BM_ImageUpdate(benchmark::State& state) {
     latency_ms.push_back(r.latency_s * 1e3);
     n += 1;
     tiles += r.tiles_rendered;
+    render_ms += r.render_s * 1e3;
     calls += r.render_calls;
     iterations += r.iterations;
     if (!r.ok()) {
@@ -118,6 +139,12 @@ void BM_ImageUpdate(benchmark::State& state) {
   state.counters["p50_ms"] = quantile(latency_ms, 0.5);
   state.counters["p95_ms"] = quantile(latency_ms, 0.95);
   state.counters["tiles"] = tiles / n;
+  // The direct search's breakdown: render and readback, and the rest (scoring, the solve).
+  if (direct) {
+    state.counters["render_ms"] = render_ms / n;
+    state.counters["rest_ms"] =
+        std::accumulate(latency_ms.begin(), latency_ms.end(), 0.0) / n - render_ms / n;
+  }
   state.counters["calls"] = calls / n;
   state.counters["iter"] = iterations / n;
   state.counters["err_m"] = err_m / ok;
@@ -129,10 +156,10 @@ void BM_ImageUpdate(benchmark::State& state) {
                  (state.range(1) == 0 ? " precontact" : " contact") +
                  (tracking ? " tracking" : " acquisition"));
 }
-// Args: search (0 thesis, 1 gauss_newton, 2 sigma_point), position (0 pre-contact, 1 contact),
-// regime (0 acquisition, 1 tracking).
+// Args: search (0 thesis, 1 gauss_newton, 2 sigma_point, 3 direct), position (0 pre-contact,
+// 1 contact), regime (0 acquisition, 1 tracking).
 BENCHMARK(BM_ImageUpdate)
-    ->ArgsProduct({{0, 1, 2}, {0, 1}, {0, 1}})
+    ->ArgsProduct({{0, 1, 2, 3}, {0, 1}, {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -26,4 +26,9 @@ class Undistorter {
 /// `camera`, its position in the distorted frame (what Undistorter samples), CV_32FC2.
 cv::Mat distorted_positions(const render::CameraIntrinsics& camera);
 
+/// The inverse: for each pixel of the distorted frame of `camera`, the position in its pinhole
+/// image that the lens brings there, CV_32FC2. cv::remap(pinhole, out, it, cv::noArray(), ...)
+/// draws the frame the camera takes from a pinhole render of the same intrinsics.
+cv::Mat pinhole_positions(const render::CameraIntrinsics& camera);
+
 }  // namespace prenav::vision
