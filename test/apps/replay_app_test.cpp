@@ -150,6 +150,11 @@ TEST(PrenavReplayApp, BadArgumentsAndBadConfigExitTwoWithOneMessage) {
   EXPECT_NE(r.output.find("--config"), std::string::npos) << r.output;
   r = run(d.string() + " --config " + kScenario + " --speed -1");
   EXPECT_EQ(r.status, 2) << r.output;
+  // Issue 14: what is allowed, not CLI11's range with a 309-digit bound.
+  EXPECT_NE(r.output.find("prenav_replay: --speed: must be a finite number > 0, got '-1'"),
+            std::string::npos)
+      << r.output;
+  EXPECT_EQ(r.output.find("1797"), std::string::npos) << r.output;
   r = run((kWork / "no_such_dataset").string() + " --config " + kScenario);
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_NE(r.output.find("no such dataset folder"), std::string::npos) << r.output;

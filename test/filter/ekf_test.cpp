@@ -2,6 +2,8 @@
 #include <prenav/dynamics/formation.hpp>
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/filter/ekf.hpp>
+#include <prenav/filter/model.hpp>
+#include <prenav/geo/earth.hpp>
 #include <prenav/geo/units.hpp>
 #include <prenav/io/config.hpp>
 
@@ -89,6 +91,9 @@ TEST(FilterEkf, CovarianceStaysSymmetricPositiveDefinite) {
   const Vec24 d = P.diagonal().cwiseSqrt();
   const Mat24 C = d.cwiseInverse().asDiagonal() * P * d.cwiseInverse().asDiagonal();
   EXPECT_GT(Eigen::SelfAdjointEigenSolver<Mat24>(C).eigenvalues().minCoeff(), 0.0);
+  // ... by themselves: enforce_covariance() would repair a P that lost either property (and
+  // count it), which would make the two checks above pass whatever the update did (issue 16).
+  EXPECT_EQ(f.covariance_repairs(), 0);
 }
 
 // One precise measurement of the truth from an estimate 10 m and 5 deg off (the lead, per
@@ -171,6 +176,96 @@ TEST(FilterEkf, ConfigRejectsUnknownKeysAndBadValues) {
   std::string bad = good;
   bad.replace(bad.find("tau_vx_s: 60"), 12, "tau_vx_s: -1");
   EXPECT_THROW(load_filter_config(io::ConfigNode::load_string(bad, "t"), dirs), io::ConfigError);
+}
+
+}  // namespace
+}  // namespace prenav::filter
+
+namespace prenav::filter {
+namespace {
+
+struct Fixture {
+  std::shared_ptr<dynamics::LevelFlight> lead;
+  std::unique_ptr<dynamics::Formation> wing;
+  FilterConfig config;
+  Fixture() {
+    dynamics::LevelFlightConfig lc;
+    lc.heading_rad = 30.0 * kDegToRad;
+    lc.duration_s = 20.0;
+    lead = std::make_shared<dynamics::LevelFlight>(lc);
+    wing = std::make_unique<dynamics::Formation>(
+        lead, dynamics::FormationGeometry{},
+        dynamics::FormationSchedule::hold(dynamics::FormationPosition::kPrecontact));
+    config.imu = ins::load_imu_preset(PRENAV_SOURCE_DIR "/config/imu/h764g.yaml");
+    config.update_iterations = 1;  // the plain EKF update: Joseph = the Kalman posterior
+  }
+  NominalState x0() const {
+    return nominal_from(wing->at(0.0).nav_state(), lead->at(0.0).nav_state());
+  }
+};
+
+// Issue 16: a Joseph update without its + K R K^T term failed only the slow ensemble. For the
+// optimal gain the Joseph form equals the information form of the posterior,
+// P+ = (P^-1 + H^T R^-1 H)^-1, in exact arithmetic; the two computations differ by round-off,
+// about cond(P) * 1e-16 relative - 1e-8 on the correlation scale leaves a margin of 1e4 over
+// what the 1e9 range of the state units can cost. Dropping K R K^T changes P+ by K R K^T,
+// comparable to P+ itself.
+TEST(FilterEkf, UpdatedCovarianceIsTheKalmanPosterior) {
+  Fixture fx;
+  RelativeNavFilter f(fx.config, fx.x0());
+  const double dt = fx.config.imu.sample_interval_s;
+  for (int k = 1; k <= 100; ++k) f.propagate(dynamics::ideal_imu(*fx.wing, k * dt, dt));
+  f.propagate_covariance();
+  const Mat24 P = f.covariance();
+  const Mat6x24 H = f.H();
+  geo::RelativePoseMeasurement z;
+  z.pose = f.predicted_measurement();  // zero innovation: no reset, the posterior alone
+  z.R = (Vec6() << 0.04, 0.04, 0.25, 1e-5, 1e-5, 1e-5).finished().asDiagonal();
+  ASSERT_TRUE(f.update(z).applied);
+  const Mat24 expected = (P.inverse() + H.transpose() * z.R.inverse() * H).inverse();
+  const Vec24 d = expected.diagonal().cwiseSqrt();
+  const Mat24 Dinv = d.cwiseInverse().asDiagonal();
+  const double err = (Dinv * (f.covariance() - expected) * Dinv).cwiseAbs().maxCoeff();
+  EXPECT_LT(err, 1e-8);
+  // The update did something (else equality proves nothing): the relative pose's shrank.
+  EXPECT_LT((H * f.covariance() * H.transpose()).trace(), 0.9 * (H * P * H.transpose()).trace());
+}
+
+// Issue 16: the specific force summed in ECEF instead of NED escaped every fast test
+// (model_test computes f_ib_n itself). The covariance step must use the mean specific force
+// over the period resolved in NED: computed here from the truth (its attitude and the NED
+// frame at its position), independently of the filter's sum, the step must equal
+// Phi P0 Phi^T + Qd from error_dynamics with it. The truth and the nominal agree to the
+// mechanization's error (1e-9 relative over 1 s), so 1e-6 on the correlation scale; a
+// specific force rotated into ECEF changes the velocity-attitude coupling by O(1).
+TEST(FilterEkf, CovarianceStepUsesTheMeanSpecificForceInNed) {
+  Fixture fx;
+  fx.config.filter_rate_hz = 1.0;
+  RelativeNavFilter f(fx.config, fx.x0());
+  const Mat24 P0 = f.covariance();
+  const double dt = fx.config.imu.sample_interval_s;
+  const int n =
+      static_cast<int>(std::ceil((1.0 - 1e-6) / dt));  // the first sample ending the period
+  // One NED frame for the period (at its start, where the filter linearises), each sample's
+  // increment resolved with the attitude at its start (the filter holds it over the sample).
+  const geo::Lla lla = geo::ecef_to_lla(fx.wing->at(0.0).p_eb_e);
+  const Mat3 C_e_n = geo::C_e_n(lla.lat_rad, lla.lon_rad);
+  Vec3 dv_n = Vec3::Zero();
+  for (int k = 1; k <= n; ++k) {
+    const ins::ImuSample s = dynamics::ideal_imu(*fx.wing, k * dt, dt);
+    dv_n += C_e_n * (fx.wing->at((k - 1) * dt).C_b_e * s.dv_ib_b);
+    f.propagate(s);
+  }
+  ASSERT_NEAR(f.covariance_time_s(), f.nominal().wing.t_s, 1e-9);  // the step was taken
+  Mat24 F;
+  Mat24x18 G;
+  error_dynamics(f.nominal(), dv_n / (n * dt), fx.config, F, G);
+  Mat24 Phi, Qd;
+  van_loan(F, G, fx.config.noise_psd(), n * dt, Phi, Qd);
+  const Mat24 expected = Phi * P0 * Phi.transpose() + Qd;
+  const Vec24 d = expected.diagonal().cwiseSqrt();
+  const Mat24 Dinv = d.cwiseInverse().asDiagonal();
+  EXPECT_LT((Dinv * (f.covariance() - expected) * Dinv).cwiseAbs().maxCoeff(), 1e-6);
 }
 
 }  // namespace
