@@ -55,5 +55,40 @@ TEST(Undistort, PinholePositionsInvertDistortedPositions) {
   }
 }
 
+// The lens model itself, against the formulas written out here (issue 16: k1 halved in the
+// coefficients OpenCV is handed survived every other test, the round trip above included,
+// since both directions use the same coefficients). Radial-tangential (Kalibr/EuRoC "radtan"):
+// x_d = x (1 + k1 r^2 + k2 r^4) + 2 p1 x y + p2 (r^2 + 2 x^2), y_d likewise; equidistant:
+// theta = atan(r), theta_d = theta (1 + k1 theta^2 + k2 theta^4 + ...), x_d = x theta_d / r.
+// OpenCV's maps are single precision: 1e-3 px.
+TEST(Undistort, DistortedPositionsFollowTheLensFormulas) {
+  for (auto model : {render::DistortionModel::kRadTan, render::DistortionModel::kEquidistant}) {
+    const render::CameraIntrinsics c = lens_camera(model);
+    const cv::Mat to_distorted = distorted_positions(c);
+    const auto& k = c.distortion_coefficients;
+    double worst = 0.0;
+    for (int v = 0; v < 256; v += 17) {
+      for (int u = 0; u < 320; u += 19) {
+        const double x = (u - c.cx) / c.fx, y = (v - c.cy) / c.fy, r2 = x * x + y * y;
+        double xd = x, yd = y;
+        if (model == render::DistortionModel::kRadTan) {
+          const double radial = 1.0 + k[0] * r2 + k[1] * r2 * r2;
+          xd = x * radial + 2.0 * k[2] * x * y + k[3] * (r2 + 2.0 * x * x);
+          yd = y * radial + k[2] * (r2 + 2.0 * y * y) + 2.0 * k[3] * x * y;
+        } else if (r2 > 0.0) {
+          const double r = std::sqrt(r2), th = std::atan(r), t2 = th * th;
+          const double thd = th * (1.0 + k[0] * t2 + k[1] * t2 * t2 + k[2] * t2 * t2 * t2 +
+                                   k[3] * t2 * t2 * t2 * t2);
+          xd = x * thd / r;
+          yd = y * thd / r;
+        }
+        const cv::Point2f d = to_distorted.at<cv::Point2f>(v, u);
+        worst = std::max(worst, std::hypot(d.x - (c.fx * xd + c.cx), d.y - (c.fy * yd + c.cy)));
+      }
+    }
+    EXPECT_LT(worst, 1e-3) << "model " << static_cast<int>(model);
+  }
+}
+
 }  // namespace
 }  // namespace prenav::vision
