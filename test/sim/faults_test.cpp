@@ -301,9 +301,10 @@ TEST(SimFaultEnsemble, LargeInitialErrorsConverge) {
 
 TEST(SimFaultEnsemble, LargeInitialErrorsAreAcquiredFromImages) {
   // The image pipeline from 10 m / 5 deg per axis (faults_initial_error.yaml): the prediction
-  // often shows no tanker at all. Every run must acquire within its first three frames (in the
-  // 30-run ensemble of that file every run did), and none may diverge - the re-pointing of an
-  // out-of-view prediction and the iterated EKF update under test.
+  // often shows no tanker at all. These four runs must acquire within their first three
+  // frames, and none may diverge - the re-pointing of an out-of-view prediction and the
+  // iterated EKF update under test. (In the 30-run ensemble of that file 28 runs acquire; runs
+  // 11 and 13 never do - README, Robustness - a known defect this test does not cover.)
   Scenario s = scenario("faults_initial_error.yaml", 12.0, 4, SensorKind::kImage);
   const std::vector<eval::RunResult> runs = run_all(s);
   for (const eval::RunResult& r : runs) {
