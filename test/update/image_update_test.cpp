@@ -237,34 +237,5 @@ TEST(ImageUpdateConfig, ShippedDefaultsEqualTheBuiltInOnes) {
                io::ConfigError);
 }
 
-// Writes frames and prints every search's result when PRENAV_UPDATE_DUMP names a folder.
-TEST(ImageUpdateDump, PrintsEverySearch) {
-  const char* dir = std::getenv("PRENAV_UPDATE_DUMP");
-  if (dir == nullptr) GTEST_SKIP();
-  cv::imwrite(std::string(dir) + "/precontact.png", frame_at(testing::precontact_pose()));
-  cv::imwrite(std::string(dir) + "/contact.png", frame_at(testing::contact_pose()));
-  UpdateConfig cfg;
-  if (const char* y = std::getenv("PRENAV_UPDATE_YAML")) {
-    cfg = UpdateConfig::from_config(io::ConfigNode::load_string(y, "env"));
-  }
-  const char* only = std::getenv("PRENAV_UPDATE_ONLY");
-  for (SearchKind k : {SearchKind::kGaussNewton, SearchKind::kSigmaPoint, SearchKind::kThesis}) {
-    if (only && std::string(only) != search_name(k)) continue;
-    for (const auto& truth : {testing::precontact_pose(), testing::contact_pose()}) {
-      const UpdateResult r = run(k, truth, frame_at(truth), cfg);
-      const geo::Vec6 e = truth.boxminus(r.measurement.pose);
-      std::printf(
-          "%s %s %s it=%d tiles=%d lat=%.1f ms rho=%.4f err=[%.3f %.3f %.3f m, %.3f %.3f %.3f deg] "
-          "sigR=[%.3g %.3g %.3g %.3g %.3g %.3g]\n",
-          search_name(k), status_name(r.status), r.reason.c_str(), r.iterations, r.tiles_rendered,
-          r.latency_s * 1e3, r.correlation, e(0), e(1), e(2), e(3) / kDegToRad, e(4) / kDegToRad,
-          e(5) / kDegToRad, std::sqrt(r.measurement.R(0, 0)), std::sqrt(r.measurement.R(1, 1)),
-          std::sqrt(r.measurement.R(2, 2)), std::sqrt(r.measurement.R(3, 3)) / kDegToRad,
-          std::sqrt(r.measurement.R(4, 4)) / kDegToRad,
-          std::sqrt(r.measurement.R(5, 5)) / kDegToRad);
-    }
-  }
-}
-
 }  // namespace
 }  // namespace prenav::update
