@@ -5,16 +5,16 @@
 // Every status of every row must come out the same, every number the same to rounding.
 //
 // The image search turns one pixel rounded the other way into a step of its pattern, so the
-// comparison needs the pixels the golden machine (an x86-64 with AVX-512) made: the renderer
-// (llvmpipe's JIT) and OpenCV's dispatched kernels, filters and reductions alike. A
-// fingerprint of those primitives tells; on a machine where it differs the comparison proves
-// nothing about the refactor and is skipped, saying so (with OpenCV's SIMD dispatch turned off,
-// numbers moved by up to 5 mm). What the fingerprint leaves out - glibc's libm picks FMA or
-// plain code by the CPU, the compiler may contract differently - moves the last bits only: with
-// the non-FMA libm (GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA,-AVX512F) the largest difference
-// of any number was 3e-10 m (NEES 8e-8). The tolerances below are those times 1e3: far below
-// any change of behaviour (the search's own steps are 1e-4 m and above), wide enough for
-// rounding. Bit-for-bit agreement is recorded as a test property.
+// comparison needs the arithmetic the golden machine (an x86-64 with AVX-512, GCC 12, Release)
+// did: the renderer (llvmpipe's JIT), OpenCV's dispatched kernels, filters and reductions,
+// glibc's libm, and the compiler and its flags. A fingerprint of those tells; where it differs
+// the comparison proves nothing about the refactor and is skipped, saying so (with OpenCV's
+// SIMD dispatch off numbers moved by up to 5 mm; under clang -O1 they agreed for 56 s and
+// drifted 1.7 mm apart by 59 s). Where it matches, the numbers must agree to rounding: with the
+// non-FMA libm (GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA,-AVX512F, not fingerprinted at the
+// time) the largest difference of any number was 3e-10 m (NEES 8e-8); the tolerances below are
+// those times 1e3, far below any change of behaviour (the search's own steps are 1e-4 m and
+// above). Bit-for-bit agreement is recorded as a test property.
 #include <prenav/eval/run_log.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/render/model.hpp>
@@ -33,7 +33,7 @@ namespace prenav::sim {
 namespace {
 
 // The fingerprint on the machine that made the golden file (see below).
-constexpr std::uint64_t kGoldenMachineFingerprint = 0xfd0690987cdaf939ULL;
+constexpr std::uint64_t kGoldenMachineFingerprint = 0xbbb36872805246b5ULL;
 
 std::uint64_t primitives_fingerprint(const Scenario& s) {
   render::RendererConfig rc = s.image.renderer;
@@ -54,11 +54,34 @@ std::uint64_t primitives_fingerprint(const Scenario& s) {
   const double sums[] = {mean[0], stddev[0], blurred.dot(blurred), cv::norm(blurred),
                          cv::sum(small)[0]};
   std::uint64_t h = vision::frame_hash(tile) ^ (vision::frame_hash(small) * 31u);
-  for (double v : sums) {
+  const auto mix = [&h](double v) {
     std::uint64_t bits = 0;
     std::memcpy(&bits, &v, sizeof bits);
     h = h * 1099511628211ULL ^ bits;
+  };
+  for (double v : sums) mix(v);
+  // libm: glibc picks FMA or plain variants by the CPU; their last bits differ.
+  volatile double step = 0.0137;  // volatile: computed at run time, not folded
+  for (int i = 0; i < 512; ++i) {
+    const double x = step * i;
+    mix(std::sin(x + 0.3) + std::cos(3.0 * x) + std::exp(-0.1 * x) + std::log1p(x) +
+        std::atan2(x, 1.7) + std::pow(1.0001, x * 100.0) + std::sqrt(x));
   }
+  // The compiler and its flags: another compiler or optimisation level rounds differently,
+  // and the search turns that into millimetres within a minute (measured under clang -O1 with
+  // the sanitizers: equal to 1e-7 for 56 s, 1.7 mm apart at 59 s).
+  for (const char c : std::string(__VERSION__)) h = h * 131u + static_cast<unsigned char>(c);
+#if defined(__OPTIMIZE__)
+  h = h * 131u + 1u;
+#endif
+#if defined(__SANITIZE_ADDRESS__)
+  h = h * 131u + 2u;
+#endif
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+  h = h * 131u + 3u;
+#endif
+#endif
   return h;
 }
 
