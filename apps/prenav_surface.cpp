@@ -259,10 +259,7 @@ int main(int argc, char** argv) {
     }
     if (!model_arg.empty()) {
       model_path = model_arg;
-      const prenav::render::ModelFormation mf = prenav::render::read_model_formation(model_path);
-      if (mf.boom_pivot_L_m) formation.boom_pivot_L_m = *mf.boom_pivot_L_m;
-      if (mf.boom_length_m) formation.boom_length_m = *mf.boom_length_m;
-      if (mf.boom_elevation_deg) formation.boom_elevation_rad = *mf.boom_elevation_deg * kDegToRad;
+      prenav::sim::take_model_boom(formation, prenav::render::read_model_formation(model_path));
     } else if (scenario_path.empty()) {
       formation = prenav::dynamics::FormationGeometry{};
     }

@@ -184,11 +184,7 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     // The formation's boom is the tanker's: its model's sidecar data where the scenario gives
     // none (the KC-135 defaults of dynamics::FormationGeometry where neither does).
     if (!s.formation.boom_given) {
-      const render::ModelFormation mf = render::read_model_formation(c.model_path);
-      dynamics::FormationGeometry& g = s.formation.geometry;
-      if (mf.boom_pivot_L_m) g.boom_pivot_L_m = *mf.boom_pivot_L_m;
-      if (mf.boom_length_m) g.boom_length_m = *mf.boom_length_m;
-      if (mf.boom_elevation_deg) g.boom_elevation_rad = *mf.boom_elevation_deg * kDegToRad;
+      take_model_boom(s.formation.geometry, render::read_model_formation(c.model_path));
     }
     if (img.has("truth")) {
       c.truth = read_truth_config(img.child("truth"), dir.string());
@@ -202,6 +198,12 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
   sensor.finish();
   root.finish();
   return s;
+}
+
+void take_model_boom(dynamics::FormationGeometry& g, const render::ModelFormation& f) {
+  if (f.boom_pivot_L_m) g.boom_pivot_L_m = *f.boom_pivot_L_m;
+  if (f.boom_length_m) g.boom_length_m = *f.boom_length_m;
+  if (f.boom_elevation_deg) g.boom_elevation_rad = *f.boom_elevation_deg * kDegToRad;
 }
 
 }  // namespace prenav::sim

@@ -141,6 +141,10 @@ std::optional<io::CameraSensorInfo> camera_sensor_info(const Scenario& s);
 /// preset is looked up in the file's folder, its parent, then `config_dirs`.
 Scenario read_scenario(const std::string& path, const std::vector<std::string>& config_dirs);
 
+/// The boom keys a tanker model's sidecar gives (render::read_model_formation), put into `g`
+/// (the keys it lacks leave g's as they are).
+void take_model_boom(dynamics::FormationGeometry& g, const render::ModelFormation& f);
+
 /// The IMU step index of the k-th epoch of a rate (epochs at t0 + k / rate_hz, snapped to the
 /// IMU grid t0 + i dt).
 long epoch_step(long k, double rate_hz, double imu_dt_s);
