@@ -2,6 +2,7 @@
 #include <prenav/geo/units.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/sim/truth_frames.hpp>
+#include <prenav/vision/undistort.hpp>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -220,13 +221,6 @@ double fbm(double x, double y, double z, std::uint64_t seed) {
 
 enum Part : std::uint8_t { kBody, kWing, kSurface, kBoom };
 
-cv::Mat D_of(const render::CameraIntrinsics& c) {
-  cv::Mat d(1, 4, CV_64F);
-  for (int k = 0; k < 4; ++k)
-    d.at<double>(0, k) = c.distortion_coefficients[static_cast<std::size_t>(k)];
-  return d;
-}
-
 }  // namespace
 
 struct TruthFrames::Impl {
@@ -379,21 +373,8 @@ struct TruthFrames::Impl {
     const render::CameraIntrinsics& c = true_camera.intrinsics;
     const int W = camera.width, H = camera.height;
     const bool lens = c.distorted();
-    const cv::Matx33d K(c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
-    const cv::TermCriteria kConverged(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12);
     const auto undistort = [&](const std::vector<cv::Point2d>& px) {
-      std::vector<cv::Point2d> n;
-      if (!lens) {
-        n.reserve(px.size());
-        for (const cv::Point2d& p : px) n.emplace_back((p.x - c.cx) / c.fx, (p.y - c.cy) / c.fy);
-      } else if (c.distortion == render::DistortionModel::kEquidistant) {
-        cv::fisheye::undistortPoints(px, n, K, D_of(c), cv::noArray(), cv::noArray(), kConverged);
-      } else {
-        // Iterated to convergence: the true lens is exactly its model (OpenCV's default 5
-        // iterations leave up to 0.3 px near the corners, an error no lens has).
-        cv::undistortPoints(px, n, K, D_of(c), cv::noArray(), cv::noArray(), kConverged);
-      }
-      return n;
+      return vision::normalised_rays(c, px);
     };
     remap = cfg.optics.any() || lens || margin > 0.0;
     if (remap) {

@@ -61,26 +61,40 @@ cv::Mat distorted_positions(const render::CameraIntrinsics& camera) {
   return m1;
 }
 
+std::vector<cv::Point2d> normalised_rays(const render::CameraIntrinsics& camera,
+                                         const std::vector<cv::Point2d>& px) {
+  std::vector<cv::Point2d> n;
+  if (!camera.distorted()) {
+    n.reserve(px.size());
+    for (const cv::Point2d& p : px) {
+      n.emplace_back((p.x - camera.cx) / camera.fx, (p.y - camera.cy) / camera.fy);
+    }
+    return n;
+  }
+  const cv::TermCriteria converged(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12);
+  if (camera.distortion == render::DistortionModel::kEquidistant) {
+    cv::fisheye::undistortPoints(px, n, K_of(camera), D_of(camera), cv::noArray(), cv::noArray(),
+                                 converged);
+  } else {
+    cv::undistortPoints(px, n, K_of(camera), D_of(camera), cv::noArray(), cv::noArray(), converged);
+  }
+  return n;
+}
+
 cv::Mat pinhole_positions(const render::CameraIntrinsics& camera) {
-  std::vector<cv::Point2f> px;
+  std::vector<cv::Point2d> px;
   px.reserve(static_cast<std::size_t>(camera.width) * static_cast<std::size_t>(camera.height));
   for (int v = 0; v < camera.height; ++v) {
-    for (int u = 0; u < camera.width; ++u)
-      px.emplace_back(static_cast<float>(u), static_cast<float>(v));
+    for (int u = 0; u < camera.width; ++u) px.emplace_back(u, v);
   }
-  std::vector<cv::Point2f> out;
-  const cv::Matx33d K = K_of(camera);
-  if (camera.distortion == render::DistortionModel::kEquidistant) {
-    cv::fisheye::undistortPoints(
-        px, out, K, D_of(camera), cv::noArray(), K,
-        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
-  } else {
-    // Iterated to convergence: OpenCV's default 5 iterations leave 0.3 px near the corners.
-    cv::undistortPoints(
-        px, out, K, D_of(camera), cv::noArray(), K,
-        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-10));
+  const std::vector<cv::Point2d> n = normalised_rays(camera, px);
+  cv::Mat out(camera.height, camera.width, CV_32FC2);
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    out.at<cv::Point2f>(static_cast<int>(i) / camera.width, static_cast<int>(i) % camera.width) =
+        cv::Point2f(static_cast<float>(camera.fx * n[i].x + camera.cx),
+                    static_cast<float>(camera.fy * n[i].y + camera.cy));
   }
-  return cv::Mat(camera.height, camera.width, CV_32FC2, out.data()).clone();
+  return out;
 }
 
 }  // namespace prenav::vision

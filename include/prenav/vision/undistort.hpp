@@ -7,6 +7,8 @@
 
 #include <opencv2/core.hpp>
 
+#include <vector>
+
 namespace prenav::vision {
 
 class Undistorter {
@@ -25,6 +27,12 @@ class Undistorter {
 /// Where the lens puts the pinhole image's pixels: for each pixel of the pinhole image of
 /// `camera`, its position in the distorted frame (what Undistorter samples), CV_32FC2.
 cv::Mat distorted_positions(const render::CameraIntrinsics& camera);
+
+/// The normalised image coordinates (x/z, y/z of the ray) that `camera`'s lens brings to each
+/// of the pixels `px`: the lens inverted, iterated to convergence (the true lens is exactly its
+/// model; OpenCV's default 5 iterations leave up to 0.3 px near the corners of a 320 px frame).
+std::vector<cv::Point2d> normalised_rays(const render::CameraIntrinsics& camera,
+                                         const std::vector<cv::Point2d>& px);
 
 /// The inverse: for each pixel of the distorted frame of `camera`, the position in its pinhole
 /// image that the lens brings there, CV_32FC2. cv::remap(pinhole, out, it, cv::noArray(), ...)
