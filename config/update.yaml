@@ -45,11 +45,12 @@ update:
     prealign_iterations: 6        # silhouette-moment pre-alignment for a wide (acquisition) prior
     prealign_retry_correlation: 0.9  # ... and restart from its sigma points below this correlation
     prealign_min_sigma_m: 4.0     # ... when the prior's largest position sigma exceeds this
-  sigma_point:                    # section 5.2.2
+  sigma_point:                    # section 5.2.2: sigma points, full normal equations
     kappa: -3.0
     max_iterations: 25
     min_shrink: 0.3
-    step_tolerance: 1.0
+    step_tolerance: 0.05
     fd_step_position_m: [0.05, 0.05, 0.2]
     fd_step_attitude_deg: [0.1, 0.1, 0.1]
+    min_residual_sigma: 0.0555    # floor of the residual sigma in R (calibrated, image_update.hpp)
     downscale: 1

@@ -152,6 +152,7 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
     sp.min_shrink = s.get_in_range_or("min_shrink", 0.01, 1.0, sp.min_shrink);
     sp.step_tolerance = s.get_positive_or("step_tolerance", sp.step_tolerance);
     sp.fd_step = read_pose_vector(s, "fd_step_position_m", "fd_step_attitude_deg", sp.fd_step);
+    sp.min_residual_sigma = s.get_nonnegative_or("min_residual_sigma", sp.min_residual_sigma);
     sp.downscale = s.get_int_in_range_or("downscale", 1, 16, sp.downscale);
     s.finish();
   }

@@ -3,7 +3,6 @@
 
 #include "search.hpp"
 #include <cmath>
-#include <stdexcept>
 
 namespace prenav::update::detail {
 
@@ -25,14 +24,6 @@ std::size_t gauss_newton_start_level(const GaussNewtonConfig& gn, const Mat6& P_
   return 0;
 }
 
-// A feature image as a row of pixels (the feature images are continuous CV_32F).
-Eigen::Map<const Eigen::RowVectorXf> pixels(const cv::Mat& m) {
-  if (!m.isContinuous() || m.type() != CV_32F) {
-    throw std::logic_error("gauss_newton: feature images must be continuous CV_32F");
-  }
-  return {m.ptr<float>(), static_cast<Eigen::Index>(m.total())};
-}
-
 UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRenderer*>& levels,
                                  UpdateResult r) {
   const GaussNewtonConfig& gn = ctx.cfg.gauss_newton;
@@ -50,7 +41,7 @@ UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRende
   const bool one_sided = !gn.central_differences;
   // Tracking (the prior needs no coarse level): the chord method, see tracking_reuse_jacobian.
   const bool reuse_jacobian = gn.tracking_reuse_jacobian && start > 0;
-  Eigen::Matrix<float, kDof, Eigen::Dynamic> J;  // rows: d(feature)/d(delta_k), per pixel
+  FeatureJacobian J;
   for (std::size_t li = start; li < levels.size(); ++li) {
     PoseRenderer& renderer = *levels[li];
     const cv::Size size = renderer.tile_size();
@@ -124,28 +115,7 @@ UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRende
         const Eigen::RowVectorXf r0 = f0 - pixels(ref.data);
         g = (J * r0.transpose()).cast<double>();
       } else {
-        // Residual and difference Jacobian, row by row (one-sided where a perturbed tile is
-        // empty; a zero row when both are); J J^T and J r in one product each.
-        for (int k = 0; k < kDof; ++k) {
-          const vision::FeatureImage& fp = one_sided ? f[1 + k] : f[1 + 2 * k];
-          const vision::FeatureImage& fm = one_sided ? f[0] : f[2 + 2 * k];
-          const auto hk = static_cast<float>(h(k));
-          if (one_sided) {
-            if (fp.empty) {
-              J.row(k).setZero();
-            } else {
-              J.row(k) = (pixels(fp.data) - f0) * (1.0f / hk);
-            }
-          } else if (!fp.empty && !fm.empty) {
-            J.row(k) = (pixels(fp.data) - pixels(fm.data)) * (0.5f / hk);
-          } else if (!fp.empty) {
-            J.row(k) = (pixels(fp.data) - f0) * (1.0f / hk);
-          } else if (!fm.empty) {
-            J.row(k) = (f0 - pixels(fm.data)) * (1.0f / hk);
-          } else {
-            J.row(k).setZero();
-          }
-        }
+        difference_jacobian(f, one_sided, h, J);
         const Eigen::RowVectorXf r0 = f0 - pixels(ref.data);
         A = (J * J.transpose()).cast<double>();
         g = (J * r0.transpose()).cast<double>();
@@ -175,18 +145,21 @@ UpdateResult gauss_newton_search(const Context& ctx, const std::vector<PoseRende
   }
   r.final_score = c_final;
   r.correlation = normalised(metric.metric) ? correlation_of(c_final, n_final) : NAN;
-  // R = k sigma_r^2 (J^T J)^-1, sigma_r^2 from the final residual, at least
-  // min_residual_sigma^2, plus the floor (finish()).
-  // Calibration (test/update/r_calibration_test.cpp, 30 tracking updates each at pre-contact
-  // and contact, noise-free and with 2% sensor noise, error = measured pose boxminus the pose
-  // the frame was rendered at): a noise-free synthetic match leaves a residual of ~0 while its
-  // errors are rasterisation errors of 1.4-4.2 mm and 0.003-0.008 deg RMS per axis; the old R
-  // (the residual alone plus a 5 mm / 1 cm / 0.01 deg floor) gave mean e^T R^-1 e of 1.87,
-  // 0.66, 1.92, 0.78 (chi2(6): 6). With the residual sigma floored at 0.06 (normalised
-  // intensity) and a floor of 1 mm / 2 mm / 0.002 deg: 8.20, 3.59, 8.79, 4.35, mean 6.23
-  // (pre-contact errors are about twice contact's in these units; R follows J^T J only).
-  const double sigma2 = std::max(c_final / std::max(1, n_final - kDof),
-                                 gn.min_residual_sigma * gn.min_residual_sigma);
+  // R = k sigma_r^2 (J^T J)^-1 plus the floor (finish()), sigma_r^2 the final residual's
+  // variance plus min_residual_sigma^2: the sensor's noise and the rasterisation's error are
+  // independent, so their variances add.
+  // Calibration (30 tracking updates each at pre-contact and contact, noise-free and with 2%
+  // sensor noise, seeds 7-10 of test/update/calibration.hpp; error = measured pose boxminus
+  // the pose the frame was rendered at): a noise-free synthetic match leaves a residual of
+  // ~0.008 while its errors are rasterisation errors of 1.4-4.2 mm and 0.003-0.008 deg RMS per
+  // axis; the old R (the residual alone plus a 5 mm / 1 cm / 0.01 deg floor) gave mean
+  // e^T R^-1 e of 1.87, 0.66, 1.92, 0.78 (chi2(6): 6). With a residual floor of 0.06
+  // (normalised intensity) and a floor of 1 mm / 2 mm / 0.002 deg: 8.20, 3.59, 8.79, 4.35,
+  // mean 6.23. That floor was the larger of the two, not their sum, until validation on other
+  // seeds and poses (r_calibration_test) showed the noise (residual 0.033-0.038) missing from
+  // R: pooled 6.83, above its band [5.23, 6.77]; with the sum 5.86.
+  const double sigma2 =
+      c_final / std::max(1, n_final - kDof) + gn.min_residual_sigma * gn.min_residual_sigma;
   Eigen::FullPivLU<Mat6> lu(A_final);
   if (!lu.isInvertible()) {
     return failure(std::move(r), UpdateStatus::kUnobservable,

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace prenav::update::detail {
 
@@ -19,6 +20,39 @@ std::vector<RelativePose> pattern(const Pivot& pivot, const RelativePose& x, con
     if (!one_sided) poses.push_back(pivot.plus(x, -columns.col(k)));
   }
   return poses;
+}
+
+Eigen::Map<const Eigen::RowVectorXf> pixels(const cv::Mat& m) {
+  if (!m.isContinuous() || m.type() != CV_32F) {
+    throw std::logic_error("search: feature images must be continuous CV_32F");
+  }
+  return {m.ptr<float>(), static_cast<Eigen::Index>(m.total())};
+}
+
+void difference_jacobian(const std::vector<vision::FeatureImage>& f, bool one_sided, const Vec6& h,
+                         FeatureJacobian& J) {
+  const auto f0 = pixels(f[0].data);
+  J.resize(kDof, f0.size());
+  for (int k = 0; k < kDof; ++k) {
+    const vision::FeatureImage& fp = one_sided ? f[1 + k] : f[1 + 2 * k];
+    const vision::FeatureImage& fm = one_sided ? f[0] : f[2 + 2 * k];
+    const auto hk = static_cast<float>(h(k));
+    if (one_sided) {
+      if (fp.empty) {
+        J.row(k).setZero();
+      } else {
+        J.row(k) = (pixels(fp.data) - f0) * (1.0f / hk);
+      }
+    } else if (!fp.empty && !fm.empty) {
+      J.row(k) = (pixels(fp.data) - pixels(fm.data)) * (0.5f / hk);
+    } else if (!fp.empty) {
+      J.row(k) = (pixels(fp.data) - f0) * (1.0f / hk);
+    } else if (!fm.empty) {
+      J.row(k) = (f0 - pixels(fm.data)) * (1.0f / hk);
+    } else {
+      J.row(k).setZero();
+    }
+  }
 }
 
 // The frame area-averaged to a level's tile size, then into the metric's feature space.

@@ -12,6 +12,7 @@
 #include <prenav/update/pose_renderer.hpp>
 #include <prenav/vision/metrics.hpp>
 
+#include <Eigen/Core>
 #include <opencv2/core.hpp>
 
 #include <chrono>
@@ -91,6 +92,16 @@ struct DirectMaps {
   std::vector<int> downscales;
   std::vector<cv::Mat> distortion_px;
 };
+
+/// A feature image as a row of pixels (the feature images are continuous CV_32F).
+Eigen::Map<const Eigen::RowVectorXf> pixels(const cv::Mat& m);
+/// Rows d(feature)/d(delta_k), one pixel per column.
+using FeatureJacobian = Eigen::Matrix<float, kDof, Eigen::Dynamic>;
+/// The difference Jacobian of a perturbation pattern's feature images f (pattern()'s order,
+/// steps h per column): central differences, one-sided where a perturbed tile is empty, a
+/// zero row when both are. J is resized to the tiles' pixel count.
+void difference_jacobian(const std::vector<vision::FeatureImage>& f, bool one_sided, const Vec6& h,
+                         FeatureJacobian& J);
 
 /// What every search gets: the configuration, the prediction and its prior in the pivot
 /// coordinates, the frame.

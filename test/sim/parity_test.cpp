@@ -1,8 +1,12 @@
-// The simulator on the navigator (issue 13) reproduces the simulator before it:
-// test/data/golden/precontact_nav_run_0000.csv is run 0 of the shipped precontact_nav as
-// prenav_sim wrote it at commit afc93f4 (that scenario and model sidecar are frozen beside it),
-// before the navigator existed (its own loop of filter, monitor, frame history and image update).
-// Every status of every row must come out the same, every number the same to rounding.
+// The simulator against a recorded run: test/data/golden/precontact_nav_run_0000.csv is run 0
+// of precontact_nav as it shipped at commit afc93f4 (that scenario and model sidecar are
+// frozen beside it). The file was first written by prenav_sim at afc93f4, before the
+// navigator existed (its own loop of filter, monitor, frame history and image update), and
+// the simulator on the navigator reproduced it to rounding (issue 13; CI at stop 17). It was
+// re-recorded once since, by this tree, when the Gauss-Newton search's R began to add the
+// residual's variance to its floor instead of taking the larger (issue 16: estimates moved by
+// up to 3.3 mm, the same statuses). Every status of every row must come out the same, every
+// number the same to rounding: any other change of the pipeline's arithmetic fails here.
 //
 // The image search turns one pixel rounded the other way into a step of its pattern, so the
 // comparison needs the arithmetic the golden machine (an x86-64 with AVX-512, GCC 12, Release)
@@ -101,7 +105,7 @@ constexpr double kTolM = 1e-7;    // position, residual, sigma [m]
 constexpr double kTolDeg = 1e-7;  // attitude [deg]
 constexpr double kRelTol = 1e-7;  // NEES, NIS, and every number relative to its size
 
-TEST(SimParity, RunZeroOfPrecontactNavIsTheSimulatorsBeforeTheNavigator) {
+TEST(SimParity, RunZeroOfPrecontactNavIsTheRecordedRun) {
   const Scenario s =
       read_scenario(std::string(PRENAV_SOURCE_DIR) + "/test/data/golden/precontact_nav.yaml",
                     {std::string(PRENAV_SOURCE_DIR) + "/config"});

@@ -48,6 +48,11 @@ inline geo::RelativePose contact_pose() {
   return camera_pose(nozzle_L_m() + geo::Vec3(-15.0, 0.0, 3.0));
 }
 
+/// Between the two, 1 m to the right of the nozzle's line: a pose no calibration used.
+inline geo::RelativePose between_pose() {
+  return camera_pose(nozzle_L_m() + geo::Vec3(-17.5, 1.0, 4.5));
+}
+
 /// 320x256, fx = fy = 300 px: 56 deg horizontal, 46 deg vertical field of view.
 inline render::CameraIntrinsics test_camera() {
   render::CameraIntrinsics c;

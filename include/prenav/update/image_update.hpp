@@ -26,9 +26,11 @@
 //                 filter's consider parameters (camera calibration, model scale, shape).
 //                 The levels, the acquisition and the tolerances are gauss_newton's.
 //   sigma_point   the unscented variant of section 5.2.2: 2n+1 sigma points from the
-//                 covariance, a separable quadratic "hypersurface" through their 13 scores,
-//                 a jump to its minimum, the spread shrunk around it, repeated; R from the
-//                 fitted curvature.
+//                 covariance (at least the difference step apart), their 13 tiles a
+//                 statistical linearisation of the image; a jump to the minimum of the full
+//                 normal equations (5.2.2's separable quadratic through the 13 scores left
+//                 the prediction's error in place), the spread shrunk around it, repeated;
+//                 R = sigma_r^2 (J^T J)^-1.
 // Failures are statuses with a reason, never exceptions (an exception means misuse: a
 // renderer pyramid that lacks a configured level).
 #include <prenav/geo/relative_pose.hpp>
@@ -136,9 +138,10 @@ struct GaussNewtonConfig {
   // regularised Gauss-Newton step (4 features cannot fix 6 degrees of freedom alone).
   // Runs when the prior's largest position sigma (pivot coordinates) exceeds
   // prealign_min_sigma_m; 0 iterations disables it.
-  // R = k sigma_r^2 (J^T J)^-1 with sigma_r^2 = max(final residual per pixel, this^2), in the
+  // R = k sigma_r^2 (J^T J)^-1 with sigma_r^2 = final residual per pixel + this^2, in the
   // feature space (normalised intensity, unit variance): the rasterisation's edge error that a
-  // noise-free synthetic match leaves out of its residual (calibrated, see image_update.cpp).
+  // noise-free synthetic match leaves out of its residual (calibrated, see
+  // gauss_newton_search.cpp).
   double min_residual_sigma = 0.06;
   int prealign_iterations = 6;
   // ... and with such a prior a result that correlates with the frame less than this (a
@@ -190,9 +193,15 @@ inline constexpr io::EnumName<DirectConfig::Loss> kLossNames[] = {
 struct SigmaPointConfig {
   double kappa = -3.0;  // spread sqrt(n + kappa) prior sigmas (n = 6)
   int max_iterations = 25;
-  double min_shrink = 0.3;      // the spread shrinks at most to this fraction per iteration
-  double step_tolerance = 1.0;  // converged when every |step_k| < tol * fd_step_k
+  double min_shrink = 0.3;       // the spread shrinks at most to this fraction per iteration
+  double step_tolerance = 0.05;  // converged when every |step_k| < tol * fd_step_k
   geo::Vec6 fd_step = GaussNewtonConfig{}.fd_step;
+  // Floor of the residual sigma in R (normalised intensity). Calibrated like
+  // GaussNewtonConfig's, on its own draws (30 noise-free tracking updates each at pre-contact
+  // and contact, seeds 101-102 of test/update/calibration.hpp): with 0.06 the pooled mean
+  // e^T R^-1 e was 5.13 for 6, so 0.06 sqrt(5.13 / 6). Validated on other seeds and poses in
+  // test/update/sigma_point_search_test.cpp.
+  double min_residual_sigma = 0.0555;
   int downscale = 1;
 };
 

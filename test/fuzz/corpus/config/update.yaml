@@ -37,7 +37,8 @@ update:
     kappa: -3.0
     max_iterations: 25
     min_shrink: 0.3
-    step_tolerance: 1.0
+    step_tolerance: 0.05
     fd_step_position_m: [0.05, 0.05, 0.2]
     fd_step_attitude_deg: [0.1, 0.1, 0.1]
+    min_residual_sigma: 0.0555    # floor of the residual sigma in R (calibrated, image_update.hpp)
     downscale: 1
