@@ -3,6 +3,7 @@
 // shards merged equal the unsharded ensemble.
 #include <prenav/eval/merge.hpp>
 #include <prenav/eval/summary.hpp>
+#include <prenav/filter/consistency.hpp>
 #include <prenav/geo/units.hpp>
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/scenario.hpp>
@@ -76,6 +77,7 @@ TEST(MonteCarloImage, ShortEnsembleErrorsInsideFilterBoundsAndShardsMergeExactly
   // the 3 runs x 11 epochs x 3 axes here (a fixed seed makes the outcome reproducible). An
   // inconsistent filter (R or Q too small, a biased image update) exceeds it at once.
   int updates = 0;
+  double nis_sum = 0.0;
   for (const RunResult& r : all) {
     ASSERT_EQ(r.samples.size(), 11u);  // t0 and ten 1 Hz updates
     for (const RunSample& x : r.samples) {
@@ -88,10 +90,16 @@ TEST(MonteCarloImage, ShortEnsembleErrorsInsideFilterBoundsAndShardsMergeExactly
         EXPECT_EQ(x.status, nav::FrameOutcome::kAccepted)
             << "run " << r.run_index << " t " << x.t_s;
         EXPECT_TRUE(std::isfinite(x.nis));
+        nis_sum += x.nis;
       }
     }
   }
   EXPECT_EQ(updates, 30);
+  // The 30 NIS of a consistent filter are independent chi2(6) draws: their sum is chi2(180),
+  // its mean within the chi2 quantiles 0.005 and 0.995 of 180, over 30: [4.45, 7.84].
+  const double nis_mean = nis_sum / updates;
+  EXPECT_GT(nis_mean, filter::chi2_quantile(0.005, 6.0 * updates) / updates);
+  EXPECT_LT(nis_mean, filter::chi2_quantile(0.995, 6.0 * updates) / updates);
 
   const EnsembleInfo info = ensemble_info(s);
   const nlohmann::json whole = summarize(info, all, 1.0);

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "update/test_poses.hpp"
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <random>
@@ -32,10 +33,24 @@ geo::Vec6 lateral_roll_offset(const geo::RelativePose& truth, double lateral_m, 
   return d;
 }
 
+// An acquisition hands the filter a fix to track from: within the 3 cm / 0.05 deg per axis
+// the EKF holds while tracking (the prior of r_calibration_test), as norms over three axes
+// with sqrt(3): 5.2 cm, 0.087 deg. (Not testing::same_model_match: at precontact_pose itself
+// the search from a wide prior ends 13-17 mm off with e^T R^-1 e 28-45, in a minimum of the
+// 5 cm difference Jacobian that a tracking update does not leave either; R does not cover that
+// pose's rasterisation error. Found by this test's first version, not fixed; README.)
+::testing::AssertionResult tracking_start(const geo::Vec6& e) {
+  const double pos_m = e.head<3>().norm(), att_deg = e.tail<3>().norm() / kDegToRad;
+  if (pos_m < 0.03 * std::sqrt(3.0) && att_deg < 0.05 * std::sqrt(3.0)) {
+    return ::testing::AssertionSuccess();
+  }
+  return ::testing::AssertionFailure() << "error " << pos_m << " m, " << att_deg << " deg";
+}
+
 class Acquisition : public ::testing::TestWithParam<int> {};
 
 // Thesis 4.2.2's initial error with its enlarged covariance (5 m, 2 deg 1-sigma): the
-// pre-alignment and the pyramid recover the issue-5 accuracy (5 cm, 0.1 deg) from it.
+// pre-alignment and the pyramid recover a tracking start from it.
 TEST_P(Acquisition, FiveMetresLateralAndTwoDegreesRollAtPrecontact) {
   const double sign = GetParam() == 0 ? 1.0 : -1.0;
   const geo::RelativePose truth = testing::precontact_pose();
@@ -45,14 +60,13 @@ TEST_P(Acquisition, FiveMetresLateralAndTwoDegreesRollAtPrecontact) {
   const UpdateResult r = updater.update(predicted, diag_cov(5.0, 2.0), frame_at(truth));
   ASSERT_TRUE(r.ok()) << r.reason;
   const geo::Vec6 e = r.measurement.pose.boxminus(truth);
-  EXPECT_LT(e.head<3>().norm(), 0.05);
-  EXPECT_LT(e.tail<3>().norm() / kDegToRad, 0.1);
+  EXPECT_TRUE(tracking_start(e));
 }
 INSTANTIATE_TEST_SUITE_P(Signs, Acquisition, ::testing::Values(0, 1));
 
 // A 2-sigma draw of 4.2.2's lateral error (10 m, 4 deg roll) under the prior the EKF gives
 // the first update of that scenario (its 5 m / 5 deg P0 seen in the camera's pivot
-// coordinates: 17.5 m across the boresight), within the same 5 cm / 0.1 deg.
+// coordinates: 17.5 m across the boresight), to the same accuracy.
 TEST_P(Acquisition, TenMetresLateralUnderTheFirstUpdatesPrior) {
   const double sign = GetParam() == 0 ? 1.0 : -1.0;
   const geo::RelativePose truth = testing::precontact_pose();
@@ -64,15 +78,14 @@ TEST_P(Acquisition, TenMetresLateralUnderTheFirstUpdatesPrior) {
   const UpdateResult r = updater.update(predicted, sigma.cwiseAbs2().asDiagonal(), frame_at(truth));
   ASSERT_TRUE(r.ok()) << r.reason;
   const geo::Vec6 e = r.measurement.pose.boxminus(truth);
-  EXPECT_LT(e.head<3>().norm(), 0.05);
-  EXPECT_LT(e.tail<3>().norm() / kDegToRad, 0.1);
+  EXPECT_TRUE(tracking_start(e));
 }
 
 // The prediction so far off that the tanker is outside the view: 40 m lateral, a 2-sigma
 // draw of the prior below (the 40 m span keeps part of the airframe in view up to ~35 m). No
 // render to compare moments with: the pre-alignment must first turn the prediction onto the
 // frame's silhouette (before it did, such starts failed as all_tiles_empty - 14 of 30 runs
-// of faults_initial_error.yaml never acquired), then converge to the same 5 cm / 0.1 deg.
+// of faults_initial_error.yaml never acquired), then converge to the same accuracy.
 TEST_P(Acquisition, TankerOutsideThePredictedViewIsFound) {
   const double sign = GetParam() == 0 ? 1.0 : -1.0;
   const geo::RelativePose truth = testing::precontact_pose();
@@ -85,8 +98,7 @@ TEST_P(Acquisition, TankerOutsideThePredictedViewIsFound) {
   const UpdateResult r = updater.update(predicted, sigma.cwiseAbs2().asDiagonal(), frame_at(truth));
   ASSERT_TRUE(r.ok()) << status_name(r.status) << ": " << r.reason;
   const geo::Vec6 e = r.measurement.pose.boxminus(truth);
-  EXPECT_LT(e.head<3>().norm(), 0.05);
-  EXPECT_LT(e.tail<3>().norm() / kDegToRad, 0.1);
+  EXPECT_TRUE(tracking_start(e));
 }
 
 // A frame of another place altogether (the prediction 15 m off with a tracking prior of 5 cm):

@@ -55,13 +55,13 @@ class GaussNewtonAt : public ::testing::TestWithParam<int> {
   }
 };
 
-// Issue 5: from 2 m / 2 deg off in every axis, within 5 cm and 0.1 deg of the truth.
+// Issue 5: from 2 m / 2 deg off in every axis, as close to the truth as a same-model match
+// gets (testing::same_model_match: 17 mm, 0.032 deg; issue 5 asked for 5 cm, 0.1 deg).
 TEST_P(GaussNewtonAt, RecoversTheTruthPose) {
   const UpdateResult r = run(SearchKind::kGaussNewton, truth(), frame_at(truth()));
   ASSERT_TRUE(r.ok()) << r.reason;
   const geo::Vec6 e = truth().boxminus(r.measurement.pose);
-  EXPECT_LT(e.head<3>().norm(), 0.05);
-  EXPECT_LT(angle_deg(e), 0.1);
+  EXPECT_TRUE(testing::same_model_match(e, r.measurement.R));
   // One atlas of 13 per iteration, then the occlusion check's single tile.
   EXPECT_EQ(r.tiles_rendered, 13 * (r.render_calls - 1) + 1);
   EXPECT_LT(r.unexplained_fraction, 0.01);  // a correct match explains the whole frame
@@ -150,7 +150,7 @@ TEST(ThesisSearch, RangeErrorEndsWithinItsFinalStep) {
 
 // Tracking: a prior of 0.1 m / 0.2 deg (the EKF's steady state) needs no coarse level; the
 // search starts at full resolution and keeps its Jacobian once the steps are short (the chord
-// method: later iterations render one tile). Same accuracy as issue 5's from 0.1 m / 0.1 deg.
+// method: later iterations render one tile). A same-model match's accuracy.
 TEST_P(GaussNewtonAt, TrackingPriorStartsAtFullResolutionAndRecoversTheTruth) {
   UpdateConfig cfg;
   ImageUpdater updater(cfg, rig().pyramid->levels());
@@ -161,8 +161,7 @@ TEST_P(GaussNewtonAt, TrackingPriorStartsAtFullResolutionAndRecoversTheTruth) {
       updater.update(truth().boxplus(0.05 * testing::test_offset()), P, frame_at(truth()));
   ASSERT_TRUE(r.ok()) << r.reason;
   const geo::Vec6 e = truth().boxminus(r.measurement.pose);
-  EXPECT_LT(e.head<3>().norm(), 0.05);
-  EXPECT_LT(angle_deg(e), 0.1);
+  EXPECT_TRUE(testing::same_model_match(e, r.measurement.R));
   EXPECT_LT(r.tiles_rendered, 13 * r.render_calls);  // some iterations rendered one tile
   for (int k = 0; k < 6; ++k) EXPECT_GT(r.measurement.R(k, k), 0.0) << k;
 }

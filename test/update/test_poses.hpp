@@ -8,6 +8,8 @@
 #include <prenav/render/model.hpp>
 #include <prenav/update/pose_renderer.hpp>
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <memory>
 #include <string>
@@ -105,6 +107,20 @@ inline geo::Mat6 diagonal_pose_covariance(double sigma_m, double sigma_deg) {
   s << sigma_m, sigma_m, sigma_m, sigma_deg * kDegToRad, sigma_deg * kDegToRad,
       sigma_deg * kDegToRad;
   return s.cwiseAbs2().asDiagonal();
+}
+
+/// Whether a measurement of a same-model frame is as good as such a match is: e^T R^-1 e below
+/// chi2(6)'s 99.9% quantile, 22.46 (R validated in r_calibration_test), and the error within
+/// what the rasterisation leaves: the largest per-axis RMS of a same-model tracking match
+/// measured there, 4.2 mm and 0.008 deg, times sqrt(chi2(3)'s 99.9% quantile) = 4.03 for the
+/// norm of three axes: 17 mm and 0.032 deg. (Issue 5 asked for 5 cm / 0.1 deg: ten times that.)
+inline ::testing::AssertionResult same_model_match(const geo::Vec6& e, const geo::Mat6& R) {
+  const double chi2 = e.dot(R.ldlt().solve(e));
+  const double pos_m = e.head<3>().norm(), att_deg = e.tail<3>().norm() / kDegToRad;
+  if (chi2 < 22.46 && pos_m < 0.017 && att_deg < 0.032) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure()
+         << "error " << pos_m << " m, " << att_deg << " deg, e^T R^-1 e " << chi2
+         << " (bounds 0.017 m, 0.032 deg, 22.46)";
 }
 
 }  // namespace prenav::update::testing

@@ -1,0 +1,94 @@
+// Consistency of the whole image pipeline (issue 16): NEES and NIS of short image-update
+// ensembles at pre-contact and contact, on frames the prediction did not draw (the realistic
+// scenarios: another airframe's deformation, IR temperatures, sensor and optics effects, a
+// calibration the filter only believes, sky), with the flight-tuned lead noise of those
+// scenarios (the filter's own Monte Carlo zeroes it). 6 runs x 30 s each, fixed seed.
+#include <prenav/filter/consistency.hpp>
+#include <prenav/sim/monte_carlo.hpp>
+#include <prenav/sim/scenario.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+
+namespace prenav::sim {
+namespace {
+
+struct Consistency {
+  double nis_mean = 0.0;
+  int nis_count = 0;
+  double nees_mean = 0.0;  // over the tracking epochs of the per-epoch ensemble means
+  int epochs = 0;
+  int runs = 0;
+  int dof = 6;
+};
+
+Consistency ensemble(const std::string& name) {
+  Scenario s = read_scenario(std::string(PRENAV_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml",
+                             {std::string(PRENAV_SOURCE_DIR) + "/config"});
+  s.duration_s = 30.0;
+  s.runs = 6;
+  const std::vector<eval::RunResult> all = MonteCarlo(s).run_all({0, 1, 2, 3, 4, 5}, 2);
+  Consistency c;
+  c.runs = static_cast<int>(all.size());
+  std::map<double, std::pair<double, int>> by_epoch;  // t -> (sum of NEES, runs)
+  for (const eval::RunResult& r : all) {
+    for (const eval::RunSample& x : r.samples) {
+      if (x.status == nav::FrameOutcome::kAccepted && std::isfinite(x.nis)) {
+        c.nis_mean += x.nis;
+        ++c.nis_count;
+      }
+      // From 10 s: after the acquisition's transient, as README's tracking figures.
+      if (x.t_s >= 10.0 && std::isfinite(x.nees)) {
+        by_epoch[x.t_s].first += x.nees;
+        ++by_epoch[x.t_s].second;
+      }
+    }
+  }
+  c.nis_mean /= c.nis_count;
+  for (const auto& [t, sum] : by_epoch) {
+    if (sum.second != c.runs) continue;
+    c.nees_mean += sum.first / sum.second;
+    ++c.epochs;
+  }
+  c.nees_mean /= c.epochs;
+  return c;
+}
+
+// The bounds. NIS: a consistent filter's innovations are independent in time, so the sum of
+// N NIS is chi2(6 N): its mean within chi2 quantiles 0.005 and 0.995 of 6 N, over N. NEES:
+// at one epoch the mean over M runs is chi2(6 M) / M; successive epochs are correlated, and
+// the time average of correlated draws varies less than one of them, so one epoch's 99% band
+// bounds the time average too (conservatively).
+void expect_consistent(const std::string& name) {
+  const Consistency c = ensemble(name);
+  const double n = c.nis_count, m = c.runs;
+  const double nis_lo = filter::chi2_quantile(0.005, 6.0 * n) / n;
+  const double nis_hi = filter::chi2_quantile(0.995, 6.0 * n) / n;
+  const double nees_lo = filter::chi2_quantile(0.005, 6.0 * m) / m;
+  const double nees_hi = filter::chi2_quantile(0.995, 6.0 * m) / m;
+  std::printf(
+      "%s: NIS mean %.2f of %d updates [%.2f, %.2f]; NEES mean %.2f over %d epochs x "
+      "%d runs [%.2f, %.2f]\n",
+      name.c_str(), c.nis_mean, c.nis_count, nis_lo, nis_hi, c.nees_mean, c.epochs, c.runs, nees_lo,
+      nees_hi);
+  EXPECT_GE(c.nis_count, 6 * 25) << "at least 25 of 30 updates accepted per run";
+  EXPECT_GT(c.nis_mean, nis_lo);
+  EXPECT_LT(c.nis_mean, nis_hi);
+  EXPECT_GT(c.nees_mean, nees_lo);
+  EXPECT_LT(c.nees_mean, nees_hi);
+}
+
+TEST(ImageConsistency, PrecontactOnFramesThePredictionDidNotDraw) {
+  expect_consistent("precontact_nav_realistic");
+}
+
+TEST(ImageConsistency, ContactOnFramesThePredictionDidNotDraw) {
+  expect_consistent("contact_nav_realistic");
+}
+
+}  // namespace
+}  // namespace prenav::sim
