@@ -147,10 +147,9 @@ ReplayResult realtime(const io::Dataset& d, nav::FramePolicy policy,
   c.speed = 2.0;
   c.image_delay_s = 0.7;
   c.navigator.frame_policy = policy;
-  return ReplayEngine(c, d).run(
-      [&](const RunSample& s, std::int64_t, const nav::Solution&) {
-        if (live != nullptr) live->push_back(s);
-      });
+  return ReplayEngine(c, d).run([&](const RunSample& s, std::int64_t, const nav::Solution&) {
+    if (live != nullptr) live->push_back(s);
+  });
 }
 
 TEST_F(Replay, RealTimeWithOverlappingFramesQueuedEndsWithTheOfflineEstimates) {
@@ -205,6 +204,42 @@ TEST_F(Replay, RealTimeWithOverlappingFramesDroppingTheNewestReportsThem) {
   EXPECT_EQ(dropped, 1);
   EXPECT_EQ(accepted, 2);
   EXPECT_EQ(rt.updates_applied, 2);
+}
+
+// Replay against simulation where frames fail: a run of the blank-frame fault scenario (from
+// 2 s every frame blanked with probability 0.6, the rest clean), recorded and replayed. The
+// refused frames (the first blank one as no target, the identical ones after it as repeated
+// frames), the accepted ones between them, and the frames after a run of refusals must come
+// back with the simulator's statuses and, as above, its estimates bit for bit.
+TEST(ReplayFaults, RefusedAndReacquiredFramesReproduceTheSimulatedRun) {
+  Scenario s = sim::read_scenario(std::string(PRENAV_SOURCE_DIR) + "/config/faults_blank.yaml",
+                                  {std::string(PRENAV_SOURCE_DIR) + "/config"});
+  s.duration_s = 10.0;
+  s.faults.start_s = 2.0;
+  s.faults.blank_probability = 0.6;
+  const fs::path dir = out_dir("faults_dataset");
+  const sim::MonteCarlo mc(s);
+  io::DatasetWriter w(dir.string(), sim::imu_sensor_info(s), sim::camera_sensor_info(s));
+  const RunResult simulated = mc.run(0, w);
+  w.close();
+  int refused = 0, accepted_after_refusal = 0;
+  bool after_refusal = false;
+  for (const RunSample& x : simulated.samples) {
+    if (x.status != FrameOutcome::kNone && x.status != FrameOutcome::kAccepted) {
+      ++refused;
+      after_refusal = true;
+    } else if (x.status == FrameOutcome::kAccepted && after_refusal) {
+      ++accepted_after_refusal;
+    }
+  }
+  ASSERT_GE(refused, 2) << "the seed must blank some frames";
+  ASSERT_GE(accepted_after_refusal, 1) << "and a clean frame must follow a refusal";
+  const ReplayResult replayed =
+      ReplayEngine(replay_config(s), io::load_dataset(dir.string())).run();
+  ASSERT_EQ(replayed.run.samples.size(), simulated.samples.size());
+  for (std::size_t k = 0; k < simulated.samples.size(); ++k) {
+    expect_same_estimate(replayed.run.samples[k], simulated.samples[k], "row " + std::to_string(k));
+  }
 }
 
 TEST_F(Replay, RepeatedFrameInTheDatasetIsRefused) {
