@@ -25,6 +25,7 @@
 //    (a mean of K identically distributed, possibly correlated, terms has a variance no
 //    larger than one term's, so these bounds hold for it at >= 95 % whatever the temporal
 //    correlation - and they catch a consistent 10 % bias of the NEES).
+// The 24-state NEES gets the second only (expect_consistent_24 says why).
 #include <prenav/dynamics/formation.hpp>
 #include <prenav/dynamics/level_flight.hpp>
 #include <prenav/filter/consistency.hpp>
@@ -227,6 +228,27 @@ void expect_consistent(const Series& s, const std::string& name) {
   EXPECT_LE(s.time_average(), s.hi) << name;
 }
 
+// The 24-state NEES: only the time average, inside the single-epoch bounds (valid whatever the
+// temporal correlation, see the top). Its per-epoch fraction is no test: the 24-state error is
+// dominated by states that hardly change within a run (the IMU biases, drawn stationary, and
+// the absolute heading, unobservable from a relative pose), so an ensemble of 30 runs has
+// about 30 draws of them, not 30 x 60, and the epochs leave the bounds together. Measured on
+// seeds 1000-5000 (30 runs each, HG-1700): the plain EKF had 98%, 100%, 100%, 100% and 50% of
+// the epochs inside, the iterated update 85%, 100%, 100%, 100% and 55%, both with time
+// averages inside (22.6, 24.3, 23.4, 23.7, 26.7 against [21.6, 26.5] - the last just above;
+// 26.5 with the iterated update). The iterated update's is 0.03-0.3 lower than the plain
+// EKF's on the same draws, in the heading states of both aircraft (per-state mean of e^2 / P
+// 1.22 -> 1.13 for the lead's, 1.13 -> 1.07 for the wing's, seed 1000): its relinearised
+// first updates move the unobservable absolute heading nearer the truth without changing its
+// variance - a small conservatism, not an inconsistency.
+void expect_consistent_24(const Series& s) {
+  std::cout << "  NEES (24 states): time-average " << s.time_average() << " bounds [" << s.lo
+            << ", " << s.hi << "], fraction of epochs inside " << s.fraction_inside()
+            << " (not asserted)\n";
+  EXPECT_GE(s.time_average(), s.lo);
+  EXPECT_LE(s.time_average(), s.hi);
+}
+
 void report(const std::string& title, const McResult& r) {
   std::cout << title
             << ": RMS relative position error (wing body x, y, z) = " << r.rms_pos_W.transpose()
@@ -236,24 +258,18 @@ void report(const std::string& title, const McResult& r) {
 TEST(FilterMonteCarlo, PoseSensorHg1700IsConsistent) {
   const McResult r = run_monte_carlo("hg1700", true, 1000);
   report("HG-1700 pose sensor", r);
-  expect_consistent(r.nees24, "NEES (24 states)");
+  expect_consistent_24(r.nees24);
   expect_consistent(r.nees6, "NEES (6 relative-pose states)");
   expect_consistent(r.nis, "NIS");
 }
 
 // The iterated update (FilterConfig::update_iterations > 1, the default) relinearises the
-// first updates, which start 5 m from the truth. Measured on these runs: the relative-pose
-// NEES and the NIS are as the EKF's (5.8 and 6.1), the 24-state NEES is lower (22.3 against
-// 22.6 time-averaged) - in the absolute states, unobservable from a relative pose (a reading,
-// not verified: they keep the covariance of the relinearised first update while its estimate
-// moved them nearer the truth). The 24-state NEES hovers at its lower bound (21.6) and leaves it at
-// 15% of the epochs, so only its time average is asserted for it; the observable statistics
-// keep both assertions.
+// first updates, which start 5 m from the truth: the same assertions as the plain EKF's (its
+// 24-state NEES: see expect_consistent_24).
 TEST(FilterMonteCarlo, PoseSensorHg1700IteratedUpdateIsConsistent) {
   const McResult r = run_monte_carlo("hg1700", true, 1000, 5);
   report("HG-1700 pose sensor, iterated update", r);
-  EXPECT_GE(r.nees24.time_average(), r.nees24.lo);
-  EXPECT_LE(r.nees24.time_average(), r.nees24.hi);
+  expect_consistent_24(r.nees24);
   expect_consistent(r.nees6, "NEES (6 relative-pose states)");
   expect_consistent(r.nis, "NIS");
 }
@@ -261,7 +277,7 @@ TEST(FilterMonteCarlo, PoseSensorHg1700IteratedUpdateIsConsistent) {
 TEST(FilterMonteCarlo, PoseSensorH764gIsConsistent) {
   const McResult r = run_monte_carlo("h764g", true, 2000);
   report("H764-G pose sensor", r);
-  expect_consistent(r.nees24, "NEES (24 states)");
+  expect_consistent_24(r.nees24);
   expect_consistent(r.nees6, "NEES (6 relative-pose states)");
   expect_consistent(r.nis, "NIS");
 }
@@ -284,14 +300,14 @@ TEST(FilterMonteCarlo, ABoresightBiasIsConsistentOnlyAsAConsiderParameter) {
 TEST(FilterMonteCarlo, FreeInertialHg1700ErrorsGrowAsPredicted) {
   const McResult r = run_monte_carlo("hg1700", false, 3000);
   report("HG-1700 free inertial", r);
-  expect_consistent(r.nees24, "NEES (24 states)");
+  expect_consistent_24(r.nees24);
   expect_consistent(r.nees6, "NEES (6 relative-pose states)");
 }
 
 TEST(FilterMonteCarlo, FreeInertialH764gErrorsGrowAsPredicted) {
   const McResult r = run_monte_carlo("h764g", false, 4000);
   report("H764-G free inertial", r);
-  expect_consistent(r.nees24, "NEES (24 states)");
+  expect_consistent_24(r.nees24);
   expect_consistent(r.nees6, "NEES (6 relative-pose states)");
 }
 
