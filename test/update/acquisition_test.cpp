@@ -1,7 +1,11 @@
 // Acquisition from a wide prior (thesis 4.2.2: lead initial error 5 m East and 2 deg roll)
 // and the calibration of the Gauss-Newton R (normalised measurement errors of unit variance).
+#include <prenav/dynamics/formation.hpp>
+#include <prenav/dynamics/level_flight.hpp>
+#include <prenav/filter/state.hpp>
 #include <prenav/geo/units.hpp>
 #include <prenav/render/batch_renderer.hpp>
+#include <prenav/sim/scenario.hpp>
 #include <prenav/update/image_update.hpp>
 
 #include <gtest/gtest.h>
@@ -64,18 +68,45 @@ TEST_P(Acquisition, FiveMetresLateralAndTwoDegreesRollAtPrecontact) {
 }
 INSTANTIATE_TEST_SUITE_P(Signs, Acquisition, ::testing::Values(0, 1));
 
+// The prior the EKF gives the first image update of precontact_ic_error.yaml: its P0 (Table
+// 4.2, enlarged by 4.2.2's lead errors as the simulator enlarges it) through the measurement
+// Jacobian (2.42)-(2.43) at the scenario's initial truth, H P0 H^T (the first second's process
+// noise left out: it adds centimetres to sigmas of metres).
+geo::Mat6 first_update_prior() {
+  const sim::Scenario s = sim::read_scenario(
+      std::string(PRENAV_SOURCE_DIR) + "/config/scenarios/precontact_ic_error.yaml",
+      {std::string(PRENAV_SOURCE_DIR) + "/config"});
+  filter::Mat24 P0 = s.filter.initial_covariance();
+  for (int k = 0; k < 3; ++k) {
+    double& pp = P0(filter::ix::kPosL + k, filter::ix::kPosL + k);
+    double& pa = P0(filter::ix::kAttL + k, filter::ix::kAttL + k);
+    pp = std::max(pp, std::pow(s.initial_error.lead_position_ned_sigma_m(k), 2));
+    pa = std::max(pa, std::pow(s.initial_error.lead_rpy_sigma_rad(k), 2));
+  }
+  auto lead = std::make_shared<dynamics::LevelFlight>(s.trajectory);
+  const dynamics::Formation wing(lead, s.formation.geometry, s.formation.schedule);
+  const double t0 = s.trajectory.t0_s;
+  const filter::NominalState x =
+      filter::nominal_from(wing.at(t0).nav_state(), lead->at(t0).nav_state());
+  const filter::Mat6x24 H = filter::measurement_jacobian(x, s.filter.camera);
+  return H * P0 * H.transpose();
+}
+
 // A 2-sigma draw of 4.2.2's lateral error (10 m, 4 deg roll) under the prior the EKF gives
-// the first update of that scenario (its 5 m / 5 deg P0 seen in the camera's pivot
-// coordinates: 17.5 m across the boresight), to the same accuracy.
+// the first update of that scenario (first_update_prior(): sigmas of metres, the largest
+// across the boresight), to the same accuracy.
 TEST_P(Acquisition, TenMetresLateralUnderTheFirstUpdatesPrior) {
   const double sign = GetParam() == 0 ? 1.0 : -1.0;
   const geo::RelativePose truth = testing::precontact_pose();
   ImageUpdater updater(UpdateConfig{}, rig().pyramid->levels());
   const geo::RelativePose predicted =
       truth.boxplus(lateral_roll_offset(truth, sign * 10.0, sign * 4.0 * kDegToRad));
-  geo::Vec6 sigma;
-  sigma << 17.5, 7.6, 7.2, 1.4 * kDegToRad, 6.3 * kDegToRad, 3.5 * kDegToRad;
-  const UpdateResult r = updater.update(predicted, sigma.cwiseAbs2().asDiagonal(), frame_at(truth));
+  const geo::Mat6 P = first_update_prior();
+  std::printf("first update's prior: sigma %.2f %.2f %.2f m %.2f %.2f %.2f deg\n",
+              std::sqrt(P(0, 0)), std::sqrt(P(1, 1)), std::sqrt(P(2, 2)),
+              std::sqrt(P(3, 3)) / kDegToRad, std::sqrt(P(4, 4)) / kDegToRad,
+              std::sqrt(P(5, 5)) / kDegToRad);
+  const UpdateResult r = updater.update(predicted, P, frame_at(truth));
   ASSERT_TRUE(r.ok()) << r.reason;
   const geo::Vec6 e = r.measurement.pose.boxminus(truth);
   EXPECT_TRUE(tracking_start(e));
