@@ -127,7 +127,7 @@ int main(int argc, char** argv) {
     const update::UpdateResult r =
         updater.update(start, P, undistort.apply(frame), io::to_s(im.t_ns));
     lat.push_back(1e3 * r.latency_s);
-    ren.push_back(1e3 * r.render_s);
+    ren.push_back(1e3 * (r.render_s + r.readback_s));
     iters.push_back(r.iterations);
     if (!r.ok()) {
       if (!quiet) {

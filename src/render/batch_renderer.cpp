@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -446,12 +447,23 @@ struct BatchRenderer::Impl {
     return targets.emplace(key, t).first->second;
   }
 
+  // Waits for a fence and deletes it.
+  static void wait_for(GLsync fence) {
+    GLenum wait = GL_TIMEOUT_EXPIRED;
+    while (wait == GL_TIMEOUT_EXPIRED) {
+      wait = glClientWaitSync(fence, GL_SYNC_FLUSH_COMMANDS_BIT, 1'000'000'000);
+    }
+    glDeleteSync(fence);
+    if (wait == GL_WAIT_FAILED) throw std::runtime_error("render: glClientWaitSync failed");
+  }
+
   const Atlas& render(const std::vector<geo::RelativePose>& poses) {
     const int n = static_cast<int>(poses.size());
     if (n < 1 || n > max_tiles) {
       throw std::invalid_argument(fmt::format("render: {} poses, need 1..{}", n, max_tiles));
     }
     context.make_current();
+    const auto start = std::chrono::steady_clock::now();
     for (int k = 0; k < n; ++k) {  // column-major [C s; 0 1]
       float* m = pose_data.data() + 16 * k;
       const geo::Mat3& C = poses[static_cast<std::size_t>(k)].C_L_c;
@@ -479,6 +491,10 @@ struct BatchRenderer::Impl {
                               std::min(chunk, n - first));
     }
 
+    // The draw's end (a fence: timing only; the transfers below would wait for it anyway).
+    wait_for(glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0));
+    const auto drawn = std::chrono::steady_clock::now();
+
     // One transfer per output of the n layers into the pixel buffer, then wait for them.
     const auto un = static_cast<std::size_t>(n);
     const std::size_t off_surface = un * color_bytes;
@@ -502,13 +518,7 @@ struct BatchRenderer::Impl {
       read(surface, GL_RGBA, GL_FLOAT, off_surface, un * surface_bytes);
       read(groups, GL_RGBA, GL_UNSIGNED_BYTE, off_groups, un * groups_bytes);
     }
-    GLsync fence = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
-    GLenum wait = GL_TIMEOUT_EXPIRED;
-    while (wait == GL_TIMEOUT_EXPIRED) {
-      wait = glClientWaitSync(fence, GL_SYNC_FLUSH_COMMANDS_BIT, 1'000'000'000);
-    }
-    glDeleteSync(fence);
-    if (wait == GL_WAIT_FAILED) throw std::runtime_error("render: glClientWaitSync failed");
+    wait_for(glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0));
     unsigned char* pixels = static_cast<unsigned char*>(mapped);
     if (mapped == nullptr) {
       const void* src = glMapBufferRange(GL_PIXEL_PACK_BUFFER, 0, static_cast<GLsizeiptr>(bytes),
@@ -528,6 +538,9 @@ struct BatchRenderer::Impl {
     atlas.tile_count_ = n;
     atlas.tile_width_ = w;
     atlas.tile_height_ = h;
+    const auto done = std::chrono::steady_clock::now();
+    atlas.draw_s_ = std::chrono::duration<double>(drawn - start).count();
+    atlas.readback_s_ = std::chrono::duration<double>(done - drawn).count();
     return atlas;
   }
 };

@@ -106,10 +106,10 @@ constexpr int kGrid = 3;
 constexpr double kSlackPx = 2.0;
 
 struct Roi {
-  cv::Rect rect;         // in the level's pixels
-  cv::Rect ext;          // rect grown by the blur's reach (the blurs' support)
-  std::vector<int> idx;  // the selected pixels, row-major indices into rect
-  VecXf mult;            // how many pixels each stands for (1, or kGrid^2)
+  cv::Rect rect;            // in the level's pixels
+  cv::Rect ext;             // rect grown by the blur's reach (the blurs' support)
+  std::vector<int> ys, xs;  // the selected pixels, rows and columns in rect (row-major order)
+  VecXf mult;               // how many pixels each stands for (1, or kGrid^2)
 };
 
 using MatXf = Eigen::MatrixXf;
@@ -162,15 +162,18 @@ Roi make_roi(const cv::Mat& image, const cv::Mat& coverage, int margin_px, int r
              cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * band + 1, 2 * band + 1)));
   const int w = roi.rect.width;
   std::vector<float> mult;
-  roi.idx.reserve(static_cast<std::size_t>(roi.rect.area()));
+  roi.ys.reserve(static_cast<std::size_t>(roi.rect.area()));
+  roi.xs.reserve(static_cast<std::size_t>(roi.rect.area()));
   for (int y = 0; y < roi.rect.height; ++y) {
     const std::uint8_t* e = edges.ptr<std::uint8_t>(y);
     for (int x = 0; x < w; ++x) {
       if (e[x] != 0) {
-        roi.idx.push_back(y * w + x);
+        roi.ys.push_back(y);
+        roi.xs.push_back(x);
         mult.push_back(1.0f);
       } else if (y % kGrid == kGrid / 2 && x % kGrid == kGrid / 2) {
-        roi.idx.push_back(y * w + x);
+        roi.ys.push_back(y);
+        roi.xs.push_back(x);
         mult.push_back(static_cast<float>(kGrid * kGrid));
       }
     }
@@ -194,21 +197,29 @@ cv::Mat blurred_in_rect(const cv::Mat& img_ext, const Roi& roi, double sigma) {
 // A rect-sized float image at the ROI's pixels.
 void gather(const cv::Mat& img, const Roi& roi, float* out) {
   CV_Assert(img.type() == CV_32F && img.size() == roi.rect.size());
-  const int w = roi.rect.width;
-  for (std::size_t k = 0; k < roi.idx.size(); ++k) {
-    const int i = roi.idx[k];
-    out[k] = img.ptr<float>(i / w)[i % w];
+  // Row pointers by step (no division per pixel: this runs over every basis image).
+  const auto* data = img.ptr<std::uint8_t>(0);
+  const std::size_t step = img.step[0];
+  const std::size_t n = roi.ys.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    out[k] = reinterpret_cast<const float*>(data +
+                                            static_cast<std::size_t>(roi.ys[k]) * step)[roi.xs[k]];
   }
 }
 
-// Z^T Z of the columns of Z (lower triangle filled both ways), accumulated in double from
-// float data: one symmetric rank-k product.
+// Z^T Z of the columns of Z, from float data, as a double matrix: one dot product of two
+// contiguous columns per entry of the lower triangle. Z is tall and narrow (~1e4 x 10-16):
+// the dot products stream each column pair through the cache at SIMD width, where a
+// general symmetric rank-k product spent most of its time packing (measured: 4x slower).
 MatX gram(const MatXf& Z) {
-  MatXf H = MatXf::Zero(Z.cols(), Z.cols());
-  H.selfadjointView<Eigen::Lower>().rankUpdate(Z.transpose());
-  MatX Hd = H.cast<double>();
-  Hd.triangularView<Eigen::StrictlyUpper>() = Hd.transpose();
-  return Hd;
+  const Eigen::Index m = Z.cols();
+  MatX H(m, m);
+  for (Eigen::Index j = 0; j < m; ++j) {
+    for (Eigen::Index i = j; i < m; ++i) {
+      H(i, j) = H(j, i) = static_cast<double>(Z.col(i).dot(Z.col(j)));
+    }
+  }
+  return H;
 }
 
 // The robust scale of a linearisation's residuals: 1.4826 MAD over the informative pixels
@@ -286,7 +297,7 @@ void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativeP
   const cv::Mat groups = gt.groups(roi.ext);
   cv::Mat cov;
   cv::extractChannel(surf, cov, 3);
-  const auto n = static_cast<Eigen::Index>(roi.idx.size());
+  const auto n = static_cast<Eigen::Index>(roi.ys.size());
 
   // Temperature groups with enough pixels get their own gain and offset; the others join
   // the airframe's (group 0), or the largest group when the airframe is not in view.
@@ -366,10 +377,9 @@ void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativeP
     cv::dilate(moving, moving,
                cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * rp + 1, 2 * rp + 1)));
     const cv::Mat mv = moving(in_ext);
-    const int w = roi.rect.width;
     for (Eigen::Index k = 0; k < n; ++k) {
-      const int i = roi.idx[static_cast<std::size_t>(k)];
-      if (mv.ptr<std::uint8_t>(i / w)[i % w] != 0) L->valid(k) = 0.0f;
+      const auto u = static_cast<std::size_t>(k);
+      if (mv.ptr<std::uint8_t>(roi.ys[u])[roi.xs[u]] != 0) L->valid(k) = 0.0f;
     }
     L->coverage = (cov(in_ext) > 0.5f) & (mv == 0);
   } else {
@@ -377,16 +387,17 @@ void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativeP
   }
   L->silhouette_px = cv::countNonZero(L->coverage);
   {
-    std::array<cv::Mat, 4> ch;
-    cv::split(gt.surface, ch.data());
-    Eigen::Vector3f lo, hi;
-    for (int k = 0; k < 3; ++k) {
-      double a = 0.0, b = 0.0;
-      cv::minMaxLoc(ch[static_cast<std::size_t>(k)], &a, &b, nullptr, nullptr, cov_mask);
-      lo(k) = static_cast<float>(a);
-      hi(k) = static_cast<float>(b);
+    // The box of the covered surface points, in one pass over the tile (no channel split).
+    Eigen::AlignedBox3f box;
+    for (int y = 0; y < cov_mask.rows; ++y) {
+      const std::uint8_t* m = cov_mask.ptr<std::uint8_t>(y);
+      const auto* q = gt.surface.ptr<cv::Vec4f>(y);
+      for (int x = 0; x < cov_mask.cols; ++x) {
+        if (m[x] != 0) box.extend(Eigen::Vector3f(q[x][0], q[x][1], q[x][2]));
+      }
     }
-    L->box_L = Eigen::AlignedBox3f(lo, hi);
+    if (box.isEmpty()) box = Eigen::AlignedBox3f(Eigen::Vector3f::Zero(), Eigen::Vector3f::Zero());
+    L->box_L = box;
   }
   // The model touching the rect's edge (where the tile does not end) means the ROI is stale.
   {
@@ -409,32 +420,26 @@ void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativeP
 
   // The surface point near every pixel: normalised convolution of the covered points over
   // the blur's reach plus a pixel.
+  // (One blur of the four channels - the point and the coverage - at once.)
   const double sq = sigma + 1.0;
-  std::array<cv::Mat, 4> sc;
-  cv::split(surf, sc.data());
-  cv::Mat cb;
-  cv::GaussianBlur(cov, cb, cv::Size(), sq, sq, cv::BORDER_REPLICATE);
-  std::array<cv::Mat, 3> qb;
-  for (int k = 0; k < 3; ++k) {
-    cv::GaussianBlur(sc[k], qb[k], cv::Size(), sq, sq, cv::BORDER_REPLICATE);
-  }
+  cv::Mat sb;
+  cv::GaussianBlur(surf, sb, cv::Size(), sq, sq, cv::BORDER_REPLICATE);
   const render::CameraIntrinsics cam = renderer.tile_camera();
   const Eigen::Matrix3f C = x.C_L_c.cast<float>();
   const Eigen::Vector3f s_c = x.s_c.cast<float>();
   const Eigen::Vector3f piv = ctx.pivot.p_L.cast<float>();
   const auto fx = static_cast<float>(cam.fx), fy = static_cast<float>(cam.fy);
-  const int w = roi.rect.width;
   L->M.leftCols<kDof>().setZero();
   for (Eigen::Index k = 0; k < n; ++k) {
-    const int i = roi.idx[static_cast<std::size_t>(k)];
-    const int ey = i / w + in_ext.y, ex = i % w + in_ext.x;
-    const float cbv = cb.ptr<float>(ey)[ex];
+    const auto u = static_cast<std::size_t>(k);
+    const int ey = roi.ys[u] + in_ext.y, ex = roi.xs[u] + in_ext.x;
+    const cv::Vec4f& qb = sb.ptr<cv::Vec4f>(ey)[ex];
+    const float cbv = qb[3];
     if (!(cbv > 1e-3f) || L->w(k) == 0.0f) continue;
     const float gxi = L->gx(k), gyi = L->gy(k);
     if (gxi == 0.0f && gyi == 0.0f) continue;
     const float ic = 1.0f / cbv;
-    const Eigen::Vector3f q(qb[0].ptr<float>(ey)[ex] * ic, qb[1].ptr<float>(ey)[ex] * ic,
-                            qb[2].ptr<float>(ey)[ex] * ic);
+    const Eigen::Vector3f q(qb[0] * ic, qb[1] * ic, qb[2] * ic);
     const Eigen::Vector3f pc = s_c + C * q;
     if (!(pc.z() > 1e-3f)) continue;
     const float iz = 1.0f / pc.z();
@@ -490,7 +495,6 @@ geo::Mat6xC consider_sensitivity(const Context& ctx, const Linearisation& L, con
   const Eigen::LDLT<Mat6> A(L.A);
   const render::CameraIntrinsics cam = renderer.tile_camera();
   const int n = static_cast<int>(L.f.size());
-  const int w = roi.rect.width;
   const auto ds = static_cast<float>(renderer.downscale());
   VecXf yf(n), yx(n), yy(n), yd(n);
   const cv::Mat* dist = nullptr;
@@ -499,9 +503,8 @@ geo::Mat6xC consider_sensitivity(const Context& ctx, const Linearisation& L, con
     dist = &ctx.direct_maps->distortion_px[level_index];
   }
   for (int k = 0; k < n; ++k) {
-    const int i = roi.idx[static_cast<std::size_t>(k)];
-    const int u = roi.rect.x + i % w;
-    const int v = roi.rect.y + i / w;
+    const int u = roi.rect.x + roi.xs[static_cast<std::size_t>(k)];
+    const int v = roi.rect.y + roi.ys[static_cast<std::size_t>(k)];
     // A frame displaced by d reads f(u) = m(u - d) = m - grad m . d; the fit follows with
     // J delta = -grad m . d, and that delta is the measurement's error.
     yf(k) = -(L.gx(k) * static_cast<float>(u - cam.cx) + L.gy(k) * static_cast<float>(v - cam.cy));
@@ -625,9 +628,9 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
     double last_step_in_h = 1e9;
     double moved_px = 0.0;  // the model's image motion since the ROI was made
     for (int it = 0; it < gn.max_iterations[li] * 2; ++it) {
-      const Clock render_clock;
       const GeometryTile gt = renderer.render_geometry(x);
-      r.render_s += render_clock.seconds();
+      r.render_s += gt.draw_s;
+      r.readback_s += gt.readback_s;
       ++r.render_calls;
       ++r.tiles_rendered;
       ++r.iterations;
@@ -642,8 +645,10 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
         have_roi = true;
       }
       Linearisation L;
+      const Clock score_clock;
       linearise(ctx, renderer, x, gt, cov_mask, frame, roi, sigma, loss, scale,
                 have_acc ? &acc.w : nullptr, &L);
+      r.score_s += score_clock.seconds();
       first = false;
       if (scale == 0.0) scale = L.scale;
       if (L.touches) {

@@ -36,7 +36,7 @@ bool BatchPoseRenderer::has_geometry() const { return renderer_.config().geometr
 
 GeometryTile BatchPoseRenderer::render_geometry(const geo::RelativePose& pose) {
   const render::Atlas& atlas = renderer_.render({pose});
-  return {atlas.tile(0), atlas.surface(0), atlas.groups(0)};
+  return {atlas.tile(0), atlas.surface(0), atlas.groups(0), atlas.draw_s(), atlas.readback_s()};
 }
 
 GeometryTile PoseRenderer::render_geometry(const geo::RelativePose& /*pose*/) {

@@ -106,7 +106,7 @@ void BM_ImageUpdate(benchmark::State& state) {
   std::mt19937_64 rng(5);
   std::normal_distribution<double> normal(0.0, 1.0);
   double tiles = 0, calls = 0, iterations = 0, err_m = 0, err_deg = 0, failures = 0, n = 0;
-  double render_ms = 0;
+  double render_ms = 0, readback_ms = 0, score_ms = 0;
   std::vector<double> latency_ms, errors_m, errors_deg;
   for (auto _ : state) {
     geo::Vec6 offset = testing::test_offset();
@@ -118,6 +118,8 @@ void BM_ImageUpdate(benchmark::State& state) {
     n += 1;
     tiles += r.tiles_rendered;
     render_ms += r.render_s * 1e3;
+    readback_ms += r.readback_s * 1e3;
+    score_ms += r.score_s * 1e3;
     calls += r.render_calls;
     iterations += r.iterations;
     if (!r.ok()) {
@@ -139,11 +141,15 @@ void BM_ImageUpdate(benchmark::State& state) {
   state.counters["p50_ms"] = quantile(latency_ms, 0.5);
   state.counters["p95_ms"] = quantile(latency_ms, 0.95);
   state.counters["tiles"] = tiles / n;
-  // The direct search's breakdown: render and readback, and the rest (scoring, the solve).
+  // The direct search's breakdown per update (means): the draw, the readback, the scoring
+  // (photometric fit, Jacobian, normal equations) and the rest, the solve (steps, region of
+  // interest, R and consider sensitivities, occlusion check).
   if (direct) {
     state.counters["render_ms"] = render_ms / n;
-    state.counters["rest_ms"] =
-        std::accumulate(latency_ms.begin(), latency_ms.end(), 0.0) / n - render_ms / n;
+    state.counters["readback_ms"] = readback_ms / n;
+    state.counters["score_ms"] = score_ms / n;
+    state.counters["solve_ms"] = std::accumulate(latency_ms.begin(), latency_ms.end(), 0.0) / n -
+                                 (render_ms + readback_ms + score_ms) / n;
   }
   state.counters["calls"] = calls / n;
   state.counters["iter"] = iterations / n;

@@ -91,11 +91,16 @@ class Atlas {
   cv::Mat surface(int k) const;
   cv::Mat groups(int k) const;
   bool has_geometry_outputs() const { return !surface_.empty(); }
+  /// Wall time of the render that made it: the draw (pose upload, draw calls, until the
+  /// rasteriser is done) and the readback (the transfers into client memory).
+  double draw_s() const { return draw_s_; }
+  double readback_s() const { return readback_s_; }
 
  private:
   friend class BatchRenderer;
   cv::Mat image_, surface_, groups_;
   int tile_count_ = 0, tile_width_ = 0, tile_height_ = 0;
+  double draw_s_ = 0.0, readback_s_ = 0.0;
 };
 
 /// Not thread-safe: use one renderer from one thread at a time (render() makes its context

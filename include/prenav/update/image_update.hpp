@@ -255,8 +255,14 @@ struct UpdateResult {
   int render_calls = 0;                      // atlases rendered
   int tiles_rendered = 0;                    // poses rendered
   int iterations = 0;
-  double latency_s = 0.0;    // wall time of the whole update
-  double render_s = 0.0;     // of it, in the renderer (direct search; 0 for the others)
+  double latency_s = 0.0;  // wall time of the whole update
+  // Of it (direct search; 0 for the others): the renderer's draw and readback
+  // (render::Atlas::draw_s, readback_s), and the scoring - the photometric fit, the
+  // Jacobian and the normal equations of every render. The rest is the solve (the steps,
+  // the region of interest, R and the consider sensitivities, the occlusion check).
+  double render_s = 0.0;
+  double readback_s = 0.0;
+  double score_s = 0.0;
   double final_score = 0.0;  // metric of the best render against the frame
   double correlation = 0.0;  // normalised correlation of it (ssd, gradient; direct: of the fit)
   double residual_sigma = std::numeric_limits<double>::quiet_NaN();   // direct: 8-bit levels

@@ -23,9 +23,11 @@ namespace prenav::update {
 /// what the direct search's photometric fit and one-render Jacobian need. Views, valid until
 /// the next call.
 struct GeometryTile {
-  cv::Mat image;    // CV_8UC1, the render
-  cv::Mat surface;  // CV_32FC4: lead-frame point (m) and 1 where the model covers the pixel
-  cv::Mat groups;   // CV_8UC4: the emission of each temperature group
+  cv::Mat image;        // CV_8UC1, the render
+  cv::Mat surface;      // CV_32FC4: lead-frame point (m) and 1 where the model covers the pixel
+  cv::Mat groups;       // CV_8UC4: the emission of each temperature group
+  double draw_s = 0.0;  // wall time of the draw and of the readback (render::Atlas's)
+  double readback_s = 0.0;
 };
 
 class PoseRenderer {
