@@ -270,3 +270,60 @@ TEST(FilterEkf, CovarianceStepUsesTheMeanSpecificForceInNed) {
 
 }  // namespace
 }  // namespace prenav::filter
+
+namespace prenav::filter {
+namespace {
+
+// Issue 16 (the pose_bias_refill mutation survived the suite): the consider pose bias is a
+// first-order Gauss-Markov (ConsiderConfig::pose_bias_tau_s), stationary at its sigma. Its
+// own covariance must stay at sigma^2 however long the filter propagates (the exact
+// discretisation D P D + sigma^2 (1 - D^2) keeps a stationary process stationary: equal to
+// rounding, 1e-12 relative), and its cross-covariance with the state, built by an update,
+// must decay as exp(-t / tau) against a filter whose pose bias is constant (tau = 1e12 s):
+// both propagate P_xc by the same Phi, so the ratio is exp(-t / tau) to rounding (1e-9).
+TEST(FilterEkf, PoseBiasConsiderStaysStationaryAndItsCrossCovarianceDecays) {
+  Fixture fx;
+  fx.config.filter_rate_hz = 10.0;
+  fx.config.consider.boresight_sigma_rad = 0.05 * kDegToRad;
+  fx.config.consider.pose_bias_sigma << 0.03, 0.08, 0.1, 0.002, 0.0015, 0.0013;
+  constexpr double kTau_s = 2.0;
+  FilterConfig constant = fx.config;
+  fx.config.consider.pose_bias_tau_s = kTau_s;
+  constant.consider.pose_bias_tau_s = 1e12;
+  RelativeNavFilter f(fx.config, fx.x0()), g(constant, fx.x0());
+  const MatC C0 = fx.config.consider.covariance();
+  const double dt = fx.config.imu.sample_interval_s;
+  int k = 0;
+  const auto fly = [&](double t_end_s) {
+    while ((k + 1) * dt <= t_end_s + 1e-9) {
+      ++k;
+      const ins::ImuSample s = dynamics::ideal_imu(*fx.wing, k * dt, dt);
+      f.propagate(s);
+      g.propagate(s);
+    }
+    f.propagate_covariance();
+    g.propagate_covariance();
+  };
+  fly(1.0);
+  geo::RelativePoseMeasurement z;
+  z.pose = f.predicted_measurement();
+  z.R = (Vec6() << 0.04, 0.04, 0.25, 1e-5, 1e-5, 1e-5).finished().asDiagonal();
+  z.B = geo::Mat6xC::Zero();
+  z.B.block<6, 6>(0, cx::kPoseBias) = geo::Mat6::Identity();
+  ASSERT_TRUE(f.update(z).applied);
+  ASSERT_TRUE(g.update(z).applied);
+  const double t_update = f.covariance_time_s();
+  ASSERT_GT(f.consider_cross_covariance().middleCols<6>(cx::kPoseBias).norm(), 0.0);
+  fly(t_update + 2.0 * kTau_s);
+  for (int i = 0; i < geo::kConsiderDim; ++i) {
+    EXPECT_NEAR(f.consider_covariance()(i, i), C0(i, i), 1e-12 * C0(i, i)) << i;
+  }
+  const double decay = std::exp(-(f.covariance_time_s() - t_update) / kTau_s);
+  const Eigen::Matrix<double, 24, 6> X = f.consider_cross_covariance().middleCols<6>(cx::kPoseBias);
+  const Eigen::Matrix<double, 24, 6> Xc =
+      g.consider_cross_covariance().middleCols<6>(cx::kPoseBias);
+  EXPECT_LT((X - decay * Xc).norm(), 1e-9 * Xc.norm());
+}
+
+}  // namespace
+}  // namespace prenav::filter
