@@ -18,6 +18,7 @@
 #include <prenav/io/dataset.hpp>
 #include <prenav/io/tum.hpp>
 #include <prenav/nav/outputs.hpp>
+#include <prenav/render/egl_context.hpp>
 #include <prenav/replay/replay.hpp>
 #include <prenav/sim/scenario.hpp>
 
@@ -231,6 +232,12 @@ int main(int argc, char** argv) {
     fmt::print(stderr, "prenav_replay: skipped: {}\n", i.text());
   }
 
+  // The direct search draws one small tile per iteration: fastest rasterised in the calling
+  // thread (render::set_software_raster_threads; the user's LP_NUM_THREADS wins).
+  if (config.navigator.has_image &&
+      config.navigator.image.update.search == prenav::update::SearchKind::kDirect) {
+    prenav::render::set_software_raster_threads(0);
+  }
   const auto t_start = std::chrono::steady_clock::now();
   const auto wall = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();

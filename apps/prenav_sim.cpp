@@ -21,6 +21,7 @@
 #include <prenav/io/config.hpp>
 #include <prenav/io/dataset.hpp>
 #include <prenav/io/dataset_writer.hpp>
+#include <prenav/render/egl_context.hpp>
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/progress.hpp>
 #include <prenav/sim/scenario.hpp>
@@ -261,10 +262,15 @@ int main(int argc, char** argv) {
   if (out.empty()) out = "sim_out/" + scenario.name;
 
   // ---- run ---------------------------------------------------------------------------------
-  // Each run thread renders on its own core: Mesa's llvmpipe would otherwise start a raster
-  // thread per core for every thread's contexts and oversubscribe the CPU (unless the user
-  // chose LP_NUM_THREADS).
-  if (threads > 1 && std::getenv("LP_NUM_THREADS") == nullptr) setenv("LP_NUM_THREADS", "1", 0);
+  // llvmpipe's raster threads (unless the user chose LP_NUM_THREADS): the direct search draws
+  // one small tile per iteration, fastest in the calling thread; the atlas searches' 13 tiles
+  // use one raster thread per run thread when runs share the cores (Mesa would otherwise
+  // start one per core for every thread's contexts and oversubscribe the CPU), else Mesa's.
+  if (scenario.image.update.search == prenav::update::SearchKind::kDirect) {
+    prenav::render::set_software_raster_threads(0);
+  } else if (threads > 1) {
+    prenav::render::set_software_raster_threads(1);
+  }
   const auto t_start = std::chrono::steady_clock::now();
   // The output folders first: a path that cannot be made is a bad argument, said before any
   // run starts.

@@ -4,9 +4,12 @@
 #include <epoxy/gl.h>
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <map>
 #include <mutex>
 #include <sstream>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -275,6 +278,11 @@ void EglContext::make_current() const {
   if (eglMakeCurrent(display_->dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, context_) != EGL_TRUE) {
     throw EglError("eglMakeCurrent", eglGetError());
   }
+}
+
+bool set_software_raster_threads(int threads) {
+  if (std::getenv("LP_NUM_THREADS") != nullptr) return false;
+  return setenv("LP_NUM_THREADS", std::to_string(std::max(0, threads)).c_str(), 0) == 0;
 }
 
 }  // namespace prenav::render

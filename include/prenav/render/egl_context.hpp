@@ -41,6 +41,15 @@ class EglError : public std::runtime_error {
 /// Name of an EGL error code ("EGL_BAD_DISPLAY"), or "unknown".
 const char* egl_error_name(int code);
 
+/// Mesa llvmpipe's raster threads for every renderer of this process: LP_NUM_THREADS, which
+/// Mesa reads once, when the first EGL display is initialised. Unless the user set the
+/// variable, sets it to `threads` (0: rasterise in the calling thread, no worker threads);
+/// true when it did. Call before the first renderer is made; no effect on a GPU. Measured on
+/// the 2-core VM: the direct search's one small tile per iteration renders in 0.6 ms in the
+/// calling thread against 1.0 ms with two raster threads (their hand-off costs more than
+/// they save), the Gauss-Newton search's 13-tile 320x256 atlases are faster with them.
+bool set_software_raster_threads(int threads);
+
 class EglContext {
  public:
   explicit EglContext(EglPlatform platform = EglPlatform::Auto);
