@@ -206,25 +206,29 @@ TEST_F(Replay, RealTimeWithOverlappingFramesDroppingTheNewestReportsThem) {
   EXPECT_EQ(rt.updates_applied, 2);
 }
 
-// Replay against simulation where frames fail: a run of the blank-frame fault scenario (from
-// 2 s every frame blanked with probability 0.6, the rest clean), recorded and replayed. The
-// refused frames (the first blank one as no target, the identical ones after it as repeated
-// frames), the accepted ones between them, and the frames after a run of refusals must come
-// back with the simulator's statuses and, as above, its estimates bit for bit.
+// Replay against simulation where frames fail: a run of the glare fault scenario with blank
+// frames added (from 2 s each frame blanked with probability 0.3, else given a glare blob with
+// probability 0.3), 14 s, recorded and replayed. The refused frames (a blank one as no target,
+// the identical blanks after it as repeated frames, glare the search fails on), the gated ones
+// (the occlusion check refusing a converged result), the accepted ones between them and those
+// after a run of refusals must come back with the simulator's statuses and, as above, its
+// estimates bit for bit.
 TEST(ReplayFaults, RefusedAndReacquiredFramesReproduceTheSimulatedRun) {
-  Scenario s = sim::read_scenario(std::string(PRENAV_SOURCE_DIR) + "/config/faults_blank.yaml",
+  Scenario s = sim::read_scenario(std::string(PRENAV_SOURCE_DIR) + "/config/faults_glare.yaml",
                                   {std::string(PRENAV_SOURCE_DIR) + "/config"});
-  s.duration_s = 10.0;
+  s.duration_s = 14.0;
   s.faults.start_s = 2.0;
-  s.faults.blank_probability = 0.6;
+  s.faults.blank_probability = 0.3;
+  s.faults.occlusion_probability = 0.3;
   const fs::path dir = out_dir("faults_dataset");
   const sim::MonteCarlo mc(s);
   io::DatasetWriter w(dir.string(), sim::imu_sensor_info(s), sim::camera_sensor_info(s));
   const RunResult simulated = mc.run(0, w);
   w.close();
-  int refused = 0, accepted_after_refusal = 0;
+  int refused = 0, gated = 0, accepted_after_refusal = 0;
   bool after_refusal = false;
   for (const RunSample& x : simulated.samples) {
+    if (x.status == FrameOutcome::kOccluded) ++gated;
     if (x.status != FrameOutcome::kNone && x.status != FrameOutcome::kAccepted) {
       ++refused;
       after_refusal = true;
@@ -232,7 +236,8 @@ TEST(ReplayFaults, RefusedAndReacquiredFramesReproduceTheSimulatedRun) {
       ++accepted_after_refusal;
     }
   }
-  ASSERT_GE(refused, 2) << "the seed must blank some frames";
+  ASSERT_GE(refused, 2) << "the seed must corrupt some frames";
+  ASSERT_GE(gated, 1) << "the occlusion check must gate one";
   ASSERT_GE(accepted_after_refusal, 1) << "and a clean frame must follow a refusal";
   const ReplayResult replayed =
       ReplayEngine(replay_config(s), io::load_dataset(dir.string())).run();
