@@ -396,7 +396,7 @@ void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativeP
     // The box of the covered surface points, in one pass over the tile (no channel split).
     Eigen::AlignedBox3f box;
     for (int y = 0; y < cov_mask.rows; ++y) {
-      const std::uint8_t* m = cov_mask.ptr<std::uint8_t>(y);
+      const auto* m = cov_mask.ptr<std::uint8_t>(y);
       const auto* q = gt.surface.ptr<cv::Vec4f>(y);
       for (int x = 0; x < cov_mask.cols; ++x) {
         if (m[x] != 0) box.extend(Eigen::Vector3f(q[x][0], q[x][1], q[x][2]));
@@ -762,11 +762,12 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
   r = finish(std::move(r), x, R, ctx.pivot, ctx.cfg, ctx.t_s);
   if (!r.ok()) return r;
   if (vision::occluded_fraction(r.unexplained_fraction, ctx.cfg.occlusion)) {
-    return failure(std::move(r), UpdateStatus::kOccluded,
-                   "the fitted model leaves " + std::to_string(100.0 * r.unexplained_fraction) +
-                       "% of the tanker's silhouette unexplained (> max_fraction " +
-                       std::to_string(100.0 * ctx.cfg.occlusion.max_fraction) +
-                       "%): an occluder, glare, or not this airframe");
+    // The reason first: the order in which a call's arguments are evaluated is unspecified.
+    std::string why = "the fitted model leaves " + std::to_string(100.0 * r.unexplained_fraction) +
+                      "% of the tanker's silhouette unexplained (> max_fraction " +
+                      std::to_string(100.0 * ctx.cfg.occlusion.max_fraction) +
+                      "%): an occluder, glare, or not this airframe";
+    return failure(std::move(r), UpdateStatus::kOccluded, std::move(why));
   }
   if (dc.consider) {
     r.measurement.B = consider_sensitivity(ctx, L, final_roi, finest, final_level, x);
