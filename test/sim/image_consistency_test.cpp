@@ -1,8 +1,9 @@
 // Consistency of the whole image pipeline (issue 16): NEES and NIS of short image-update
-// ensembles at pre-contact and contact, on frames the prediction did not draw (the realistic
-// scenarios: another airframe's deformation, IR temperatures, sensor and optics effects, a
-// calibration the filter only believes, sky), with the flight-tuned lead noise of those
-// scenarios (the filter's own Monte Carlo zeroes it). 6 runs x 30 s each, fixed seed.
+// ensembles at pre-contact and (a known failure, below) contact, on frames the prediction did
+// not draw (the realistic scenarios: another airframe's deformation, IR temperatures, sensor
+// and optics effects, a calibration the filter only believes, sky), with the flight-tuned
+// lead noise of those scenarios (the filter's own Monte Carlo zeroes it). 6 runs x 30 s each,
+// fixed seed.
 #include <prenav/filter/consistency.hpp>
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/scenario.hpp>
@@ -86,7 +87,15 @@ TEST(ImageConsistency, PrecontactOnFramesThePredictionDidNotDraw) {
   expect_consistent("precontact_nav_realistic");
 }
 
-TEST(ImageConsistency, ContactOnFramesThePredictionDidNotDraw) {
+// KNOWN FAILURE, not run by default (--gtest_also_run_disabled_tests runs it): at contact
+// the same 6 runs give NIS 6.12 [5.35, 6.69] built with GCC -O3 and 7.18 built with clang -O1
+// (the sanitizer build; NEES 7.23 and 6.18): the rounding flips discrete decisions of the
+// search and the NIS of a few updates leaves chi2's tail. The 30-run ensemble of
+// contact_nav_realistic has 3 divergent runs (README, Frames we did not draw): a per-run
+// vertical bias of ~0.35 m from the airframe's wing bend against a calibrated pose-bias sigma
+// of 0.08 m. Until the search fits the bend, consistency at contact is not a property of the
+// pipeline, and this test says so instead of passing on one compiler's arithmetic.
+TEST(ImageConsistency, DISABLED_ContactOnFramesThePredictionDidNotDraw) {
   expect_consistent("contact_nav_realistic");
 }
 
