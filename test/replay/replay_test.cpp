@@ -136,16 +136,20 @@ TEST_F(Replay, DatasetReplayReproducesTheSimulatedEstimates) {
   EXPECT_EQ(r.latency_ms.size(), 3u);
 }
 
-// The real-time replay at twice sensor speed with an injected processing delay of 0.7 s of
-// wall time per frame: the 1 Hz frames arrive 0.5 s apart, so every frame after the first is
+// The real-time replay at half sensor speed with an injected processing delay of 2.8 s of
+// wall time per frame: the 1 Hz frames arrive 2 s apart, so every frame after the first is
 // captured while the previous one is measured. Deterministic: the delay, not the machine's
-// load, makes them overlap.
+// load, makes them overlap - as long as an update itself takes under 1.2 s (the slack the
+// schedule below leaves; it took 0.3-0.5 s under the sanitizers with the suite beside it,
+// which broke the earlier 4x faster schedule's 0.3 s).
+constexpr double kSpeed = 0.5;
+constexpr double kImageDelay_s = 2.8;
 ReplayResult realtime(const io::Dataset& d, nav::FramePolicy policy,
                       std::vector<RunSample>* live = nullptr) {
   ReplayConfig c = replay_config(scenario());
   c.realtime = true;
-  c.speed = 2.0;
-  c.image_delay_s = 0.7;
+  c.speed = kSpeed;
+  c.image_delay_s = kImageDelay_s;
   c.navigator.frame_policy = policy;
   return ReplayEngine(c, d).run([&](const RunSample& s, std::int64_t, const nav::Solution&) {
     if (live != nullptr) live->push_back(s);
@@ -164,9 +168,9 @@ TEST_F(Replay, RealTimeWithOverlappingFramesQueuedEndsWithTheOfflineEstimates) {
   EXPECT_EQ(rt.delayed_updates, 3);
   EXPECT_GT(rt.max_repropagated_samples, 0u);
   ASSERT_EQ(rt.latency_ms.size(), 3u);
-  // Frame 3, fed 1.5 s of wall time in, waits for frame 2, which cannot start before frame 1
-  // ends (0.5 + 0.7 s): it is done no earlier than 1.2 + 0.7 + 0.7 = 2.6 s, 1.1 s after it came.
-  EXPECT_GE(rt.latency_ms.back(), 1100.0);
+  // Frame 3, fed 6 s of wall time in, waits for frame 2, which cannot start before frame 1
+  // ends (2 + 2.8 s): it is done no earlier than 4.8 + 2.8 + 2.8 = 10.4 s, 4.4 s after it came.
+  EXPECT_GE(rt.latency_ms.back(), 4400.0);
   ASSERT_EQ(live.size(), seq.run.samples.size());
   for (std::size_t k = 1; k < live.size(); ++k) {
     EXPECT_EQ(live[k].status, FrameOutcome::kPending) << "row " << k;
@@ -193,7 +197,7 @@ TEST_F(Replay, RealTimeWithOverlappingFramesQueuedEndsWithTheOfflineEstimates) {
 TEST_F(Replay, RealTimeWithOverlappingFramesDroppingTheNewestReportsThem) {
   const io::Dataset d = io::load_dataset(sim_->dataset.string());
   const ReplayResult rt = realtime(d, nav::FramePolicy::kDropNewest);
-  // Frame 2 arrives 0.5 s into frame 1's 0.7 s: dropped; frame 3 arrives 0.3 s after frame 1
+  // Frame 2 arrives 2 s into frame 1's 2.8 s: dropped; frame 3 arrives 1.2 s after frame 1
   // is done: measured.
   EXPECT_EQ(rt.dropped_busy, 1);
   int dropped = 0, accepted = 0;
