@@ -73,11 +73,4 @@ Parabola fit_parabola(const std::vector<double>& a, const std::vector<double>& c
   return p;
 }
 
-AxisQuadratic axis_quadratic(double c_minus, double c0, double c_plus, double h) {
-  AxisQuadratic q;
-  q.g = (c_plus - c_minus) / (2.0 * h);
-  q.k = (c_plus + c_minus - 2.0 * c0) / (h * h);
-  return q;
-}
-
 }  // namespace prenav::update

@@ -34,12 +34,5 @@ TEST(CurveFit, ParabolaIsExactOnAParabola) {
   EXPECT_NEAR(p.vertex(0.0), 0.25, 1e-9);
 }
 
-TEST(CurveFit, AxisQuadraticIsExactOnAQuadratic) {
-  auto f = [](double x) { return 3.0 - 2.0 * x + 0.5 * 6.0 * x * x; };
-  const AxisQuadratic q = axis_quadratic(f(-0.5), f(0.0), f(0.5), 0.5);
-  EXPECT_NEAR(q.g, -2.0, 1e-12);
-  EXPECT_NEAR(q.k, 6.0, 1e-12);
-}
-
 }  // namespace
 }  // namespace prenav::update

@@ -25,11 +25,4 @@ struct Parabola {
 };
 Parabola fit_parabola(const std::vector<double>& a, const std::vector<double>& c, double centre);
 
-/// The separable quadratic through a centre and two symmetric samples on one axis:
-/// c(-h), c(0), c(+h) -> slope g and curvature k at 0.
-struct AxisQuadratic {
-  double g = 0.0, k = 0.0;
-};
-AxisQuadratic axis_quadratic(double c_minus, double c0, double c_plus, double h);
-
 }  // namespace prenav::update
