@@ -75,6 +75,20 @@ eval::EnsembleInfo ensemble_info(const Scenario& s) {
   return i;
 }
 
+filter::Mat24 initial_covariance(const Scenario& s) {
+  filter::Mat24 P0 = s.filter.initial_covariance();
+  if (s.initial_error.from_covariance || !s.initial_error.enlarge_covariance) return P0;
+  for (int k = 0; k < 3; ++k) {
+    const double sp = s.initial_error.lead_position_ned_sigma_m(k);
+    const double sa = s.initial_error.lead_rpy_sigma_rad(k);
+    double& pp = P0(filter::ix::kPosL + k, filter::ix::kPosL + k);
+    double& pa = P0(filter::ix::kAttL + k, filter::ix::kAttL + k);
+    pp = std::max(pp, sp * sp);
+    pa = std::max(pa, sa * sa);
+  }
+  return P0;
+}
+
 std::uint64_t run_seed(std::uint64_t seed, int run_index) {
   return splitmix64(splitmix64(seed) ^ static_cast<std::uint64_t>(run_index));
 }
@@ -282,7 +296,7 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
   std::normal_distribution<double> sensor_normal(0.0, 1.0);
 
   // Initial estimate: the truth, moved by the configured random lead errors (section 4.2.2).
-  filter::Mat24 P0 = s.filter.initial_covariance();
+  const filter::Mat24 P0 = initial_covariance(s);
   filter::Vec24 dx0 = filter::Vec24::Zero();
   {
     std::mt19937_64 rng(stream_seed(out.run_seed, kInitialStream));
@@ -302,12 +316,6 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
       const double na = normal(rng);
       dx0(filter::ix::kPosL + k) = sp * np;
       dx0(filter::ix::kAttL + k) = sa * na;
-      if (s.initial_error.enlarge_covariance) {
-        double& pp = P0(filter::ix::kPosL + k, filter::ix::kPosL + k);
-        double& pa = P0(filter::ix::kAttL + k, filter::ix::kAttL + k);
-        pp = std::max(pp, sp * sp);
-        pa = std::max(pa, sa * sa);
-      }
     }
   }
   // truth = estimate [+] dx, so the estimate is the truth moved by -dx (to first order).

@@ -393,7 +393,8 @@ void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativeP
   }
   L->silhouette_px = cv::countNonZero(L->coverage);
   {
-    // The box of the covered surface points, in one pass over the tile (no channel split).
+    // The box of the covered surface points, in one pass over the tile (no channel split;
+    // the caller returned before this on a tile the model does not cover).
     Eigen::AlignedBox3f box;
     for (int y = 0; y < cov_mask.rows; ++y) {
       const auto* m = cov_mask.ptr<std::uint8_t>(y);
@@ -402,7 +403,6 @@ void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativeP
         if (m[x] != 0) box.extend(Eigen::Vector3f(q[x][0], q[x][1], q[x][2]));
       }
     }
-    if (box.isEmpty()) box = Eigen::AlignedBox3f(Eigen::Vector3f::Zero(), Eigen::Vector3f::Zero());
     L->box_L = box;
   }
   // The model touching the rect's edge (where the tile does not end) means the ROI is stale.

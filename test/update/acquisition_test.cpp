@@ -5,6 +5,7 @@
 #include <prenav/filter/state.hpp>
 #include <prenav/geo/units.hpp>
 #include <prenav/render/batch_renderer.hpp>
+#include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/scenario.hpp>
 #include <prenav/update/image_update.hpp>
 
@@ -69,20 +70,14 @@ TEST_P(Acquisition, FiveMetresLateralAndTwoDegreesRollAtPrecontact) {
 INSTANTIATE_TEST_SUITE_P(Signs, Acquisition, ::testing::Values(0, 1));
 
 // The prior the EKF gives the first image update of precontact_ic_error.yaml: its P0 (Table
-// 4.2, enlarged by 4.2.2's lead errors as the simulator enlarges it) through the measurement
-// Jacobian (2.42)-(2.43) at the scenario's initial truth, H P0 H^T (the first second's process
-// noise left out: it adds centimetres to sigmas of metres).
+// 4.2, enlarged by 4.2.2's lead errors: sim::initial_covariance, the simulator's) through the
+// measurement Jacobian (2.42)-(2.43) at the scenario's initial truth, H P0 H^T (the first second's
+// process noise left out: it adds centimetres to sigmas of metres).
 geo::Mat6 first_update_prior() {
   const sim::Scenario s = sim::read_scenario(
       std::string(PRENAV_SOURCE_DIR) + "/config/scenarios/precontact_ic_error.yaml",
       {std::string(PRENAV_SOURCE_DIR) + "/config"});
-  filter::Mat24 P0 = s.filter.initial_covariance();
-  for (int k = 0; k < 3; ++k) {
-    double& pp = P0(filter::ix::kPosL + k, filter::ix::kPosL + k);
-    double& pa = P0(filter::ix::kAttL + k, filter::ix::kAttL + k);
-    pp = std::max(pp, std::pow(s.initial_error.lead_position_ned_sigma_m(k), 2));
-    pa = std::max(pa, std::pow(s.initial_error.lead_rpy_sigma_rad(k), 2));
-  }
+  const filter::Mat24 P0 = sim::initial_covariance(s);
   auto lead = std::make_shared<dynamics::LevelFlight>(s.trajectory);
   const dynamics::Formation wing(lead, s.formation.geometry, s.formation.schedule);
   const double t0 = s.trajectory.t0_s;

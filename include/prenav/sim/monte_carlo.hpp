@@ -29,6 +29,11 @@ namespace prenav::sim {
 /// What the summary of a scenario's ensemble says about it (eval/summary.hpp).
 eval::EnsembleInfo ensemble_info(const Scenario& s);
 
+/// The filter's initial covariance in a scenario: the filter's P0 (Table 4.2, the IMU bias
+/// sigmas), its lead position and attitude enlarged to the scenario's random initial lead
+/// errors where initial_error.enlarge_covariance asks for it (section 4.2.2).
+filter::Mat24 initial_covariance(const Scenario& s);
+
 /// The seed of run `run_index` (splitmix64 of the pair): independent of every other run.
 std::uint64_t run_seed(std::uint64_t seed, int run_index);
 /// The run indices of shard `shard` of `shards` (0-based): r with r % shards == shard.
