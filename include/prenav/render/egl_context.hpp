@@ -46,7 +46,7 @@ const char* egl_error_name(int code);
 /// variable, sets it to `threads` (0: rasterise in the calling thread, no worker threads);
 /// true when it did. Call before the first renderer is made; no effect on a GPU. Measured on
 /// the 2-core VM: the direct search's one small tile per iteration renders in 0.6 ms in the
-/// calling thread against 1.0 ms with two raster threads (their hand-off costs more than
+/// calling thread against 0.8-1.0 ms with two raster threads (their hand-off costs more than
 /// they save), the Gauss-Newton search's 13-tile 320x256 atlases are faster with them.
 bool set_software_raster_threads(int threads);
 
