@@ -22,6 +22,10 @@ option(PRENAV_WERROR "Treat compiler warnings as errors" ${prenav_werror_default
 option(PRENAV_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PRENAV_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
 option(PRENAV_BUILD_APPS "Build the applications" ON)
+# Shared by default: the installed libprenav.so finds its presets and shaders beside itself
+# (io/data_paths.hpp), wherever the prefix is moved; -DBUILD_SHARED_LIBS=OFF builds the static
+# library (the Python wheel links it into its extension, which then finds them the same way).
+option(BUILD_SHARED_LIBS "Build libprenav as a shared library" ON)
 option(PRENAV_BUILD_PYTHON "Build the Python bindings (pybind11)" ON)
 option(PRENAV_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(PRENAV_FUZZ "Build the libFuzzer targets of test/fuzz (clang; implies PRENAV_SANITIZE)" OFF)
@@ -36,6 +40,8 @@ if(PRENAV_FUZZ)
 endif()
 
 include(GNUInstallDirs)
+# Installed programs find the installed libprenav.so relative to themselves (a movable prefix).
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)

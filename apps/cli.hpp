@@ -2,6 +2,7 @@
 // Argument parsing shared by the apps: --help prints and exits 0; a bad argument prints CLI11's
 // one-line message and exits kBadInput, the status every app uses for bad input.
 #include <prenav/io/config.hpp>
+#include <prenav/io/data_paths.hpp>
 
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
@@ -26,13 +27,9 @@ class BadArgument : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Where the apps look for presets and referenced configs, in order: $PRENAV_CONFIG_DIR, the
-/// source tree's config/, the installed one.
-inline std::vector<std::string> config_dirs() {
-  std::vector<std::string> dirs;
-  if (const char* env = std::getenv("PRENAV_CONFIG_DIR"); env != nullptr && *env != '\0') {
-    dirs.emplace_back(env);
-  }
+/// Where the apps look for presets and referenced configs (io::config_dirs): $PRENAV_CONFIG_DIR,
+/// the installed tree's config/, the source tree's, the configured install prefix's.
+inline std::vector<std::string> config_dirs() { return io::config_dirs(); }
   dirs.emplace_back(std::string(PRENAV_SOURCE_DIR) + "/config");
   dirs.emplace_back(PRENAV_CONFIG_INSTALL_DIR);
   return dirs;

@@ -219,11 +219,12 @@ int main(int argc, char** argv) {
   if (config.empty()) {
     const auto found = find_default_scenario();
     if (!found) {
-      fmt::print(
-          stderr,
-          "prenav_sim: no CONFIG given and no scenarios/precontact_nav_realistic.yaml in the "
-          "config folders ($PRENAV_CONFIG_DIR, {}/config, {})\n",
-          PRENAV_SOURCE_DIR, PRENAV_CONFIG_INSTALL_DIR);
+      std::string searched;
+      for (const auto& d : config_dirs()) searched += (searched.empty() ? "" : ", ") + d;
+      fmt::print(stderr,
+                 "prenav_sim: no CONFIG given and no scenarios/precontact_nav_realistic.yaml in "
+                 "the config folders ({})\n",
+                 searched.empty() ? "none found; set PRENAV_CONFIG_DIR" : searched);
       return kBadInput;
     }
     config = *found;

@@ -19,7 +19,15 @@ target_link_libraries(prenav
 target_compile_definitions(prenav PRIVATE
   PRENAV_SHADER_BUILD_DIR="${PRENAV_SHADER_BUILD_DIR}"
   PRENAV_SHADER_INSTALL_DIR="${PRENAV_SHADER_INSTALL_DIR}"
-  PRENAV_CONFIG_INSTALL_DIR="${CMAKE_INSTALL_FULL_DATADIR}/prenav/config")
+  PRENAV_CONFIG_INSTALL_DIR="${CMAKE_INSTALL_FULL_DATADIR}/prenav/config"
+  PRENAV_CONFIG_SOURCE_DIR="${PRENAV_CONFIG_SOURCE_DIR}")
+# dladdr (io/data_paths.cpp): in libc since glibc 2.34, in libdl before.
+target_link_libraries(prenav PRIVATE ${CMAKE_DL_LIBS})
+# A C program linking the static library links the C++ runtime too (the shared one names it).
+get_target_property(prenav_type prenav TYPE)
+if(prenav_type STREQUAL "STATIC_LIBRARY")
+  target_link_libraries(prenav INTERFACE $<$<LINK_LANGUAGE:C>:stdc++> $<$<LINK_LANGUAGE:C>:m>)
+endif()
 set_target_properties(prenav PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
 # Build-tree copy of the shaders, refreshed whenever one changes.

@@ -1,6 +1,7 @@
 // The C API (include/prenav/prenav.h) over nav::RelativeNavigator: conversions between the C
 // structs and the C++ types, and every exception turned into a status and a message.
 #include <prenav/io/config.hpp>
+#include <prenav/io/data_paths.hpp>
 #include <prenav/io/dataset.hpp>
 #include <prenav/io/enum_names.hpp>
 #include <prenav/nav/navigator.hpp>
@@ -65,11 +66,6 @@ prenav_status fail_current(const char* what_call) {
   }
 }
 
-std::vector<std::string> config_dirs() {
-  std::vector<std::string> dirs;
-  if (const char* env = std::getenv("PRENAV_CONFIG_DIR"); env != nullptr && *env != '\0') {
-    dirs.emplace_back(env);
-  }
   dirs.emplace_back(PRENAV_CONFIG_INSTALL_DIR);
   return dirs;
 }
@@ -104,7 +100,7 @@ prenav_status prenav_create(const char* config_path, const prenav_initial_state*
   *out = nullptr;
   try {
     const prenav::nav::NavigatorConfig c =
-        prenav::nav::read_navigator_config(config_path, config_dirs());
+        prenav::nav::read_navigator_config(config_path, prenav::io::config_dirs());
     prenav::filter::NominalState x;
     x.wing.t_s = x0->t_s;
     x.wing.C_b_e = mat3(x0->wing_C_b_e);

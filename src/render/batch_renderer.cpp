@@ -1,6 +1,8 @@
 #include <prenav/io/config.hpp>
 #include <prenav/render/batch_renderer.hpp>
 
+#include <prenav/io/data_paths.hpp>
+
 #include <epoxy/gl.h>
 #include <fmt/format.h>
 
@@ -39,11 +41,8 @@ RendererConfig RendererConfig::from_config(const io::ConfigNode& node) {
 }
 
 std::vector<std::string> shader_search_paths(const std::string& explicit_dir) {
-  std::vector<std::string> paths;
-  if (!explicit_dir.empty()) paths.push_back(explicit_dir);
-  if (const char* env = std::getenv("PRENAV_SHADER_DIR"); env != nullptr && *env != '\0') {
-    paths.emplace_back(env);
-  }
+  return io::shader_dirs(explicit_dir);
+}
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec) paths.push_back((exe.parent_path() / ".." / "share" / "prenav" / "shaders").string());

@@ -69,9 +69,9 @@ struct RendererConfig {
   CameraIntrinsics tile_camera() const { return camera.downscaled(downscale); }
 };
 
-/// Where shaders are looked for, in order: `explicit_dir` (when not empty), $PRENAV_SHADER_DIR,
-/// <executable dir>/../share/prenav/shaders, the install dir, the build tree's copy. The first
-/// that holds the shaders is used.
+/// Where shaders are looked for (io::shader_dirs): `explicit_dir` (when not empty),
+/// $PRENAV_SHADER_DIR, the installed tree the code was loaded from, the configured install
+/// dir, the build tree's copy. The first that holds the shaders is used.
 std::vector<std::string> shader_search_paths(const std::string& explicit_dir);
 
 /// The tiles of the last render. Valid until the next render() or the renderer's destruction.
