@@ -66,10 +66,6 @@ prenav_status fail_current(const char* what_call) {
   }
 }
 
-  dirs.emplace_back(PRENAV_CONFIG_INSTALL_DIR);
-  return dirs;
-}
-
 template <int R, int C>
 void put(const Eigen::Matrix<double, R, C>& m, double* out) {
   for (int i = 0; i < R; ++i) {
@@ -178,6 +174,10 @@ prenav_status prenav_feed_imu(prenav_navigator* nav, const prenav_imu_sample* s)
     case prenav::nav::ImuStatus::kNonFinite:
       return fail(PRENAV_IMU_REFUSED,
                   "prenav_feed_imu: the sample is not finite or its interval not positive");
+    case prenav::nav::ImuStatus::kBadInterval:
+      return fail(PRENAV_IMU_REFUSED,
+                  "prenav_feed_imu: dt_s is longer than the time since the previous sample "
+                  "(more than half a nominal interval of jitter)");
   }
   return PRENAV_ERROR_INTERNAL;
 }
