@@ -10,6 +10,10 @@ Reads OUT_DIR/runs/run_*.csv and OUT_DIR/summary.json and writes OUT_DIR/plots/:
   position_residuals.png position residuals N, E, D (estimate minus truth): samples and mean
   attitude_residuals.png relative attitude residuals roll, pitch, yaw: samples and mean
   nees.png               ensemble-mean NEES with its 95% chi-square bounds
+  integrity_diagram.png  the Stanford diagram: every epoch's radial error against its radial
+                         protection level (2-D histogram, log counts), the alert limit, and the
+                         regions: nominal, misleading (MI), hazardously misleading (HMI: error
+                         beyond the PL while no alert), unavailable (PL above the AL)
 Uses matplotlib and numpy (Debian python3-matplotlib, python3-numpy; install-deps.sh).
 """
 import csv
@@ -21,6 +25,7 @@ import sys
 import matplotlib
 
 matplotlib.use("Agg")
+import matplotlib.colors  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -132,7 +137,53 @@ def main():
     fig.tight_layout()
     fig.savefig(os.path.join(plots, "nees.png"), dpi=110)
     plt.close(fig)
+    if "pl_radial_m" in runs[0]:
+        stanford_diagram(runs, sub, os.path.join(plots, "integrity_diagram.png"))
     return 0
+
+
+def stanford_diagram(runs, sub, path):
+    err = np.concatenate([np.sqrt(r["err_x_m"] ** 2 + r["err_y_m"] ** 2 + r["err_z_m"] ** 2)
+                          for r in runs])
+    pl = np.concatenate([r["pl_radial_m"] for r in runs])
+    al = np.concatenate([r["alert_limit_m"] for r in runs])
+    alert = np.concatenate([r["integrity_alert"] for r in runs]) > 0.5
+    keep = np.isfinite(err) & np.isfinite(pl) & (pl > 0) & (err > 0)
+    if not keep.any():
+        return
+    err, pl, al, alert = err[keep], pl[keep], al[keep], alert[keep]
+    top = max(np.max(err), np.max(pl), np.max(al)) * 1.5
+    low = max(min(np.min(err), np.min(pl)) / 1.5, 1e-4)
+    bins = np.logspace(np.log10(low), np.log10(top), 80)
+    fig, ax = plt.subplots(figsize=(6.5, 6))
+    h = ax.hist2d(pl, err, bins=[bins, bins], cmap="viridis", norm=matplotlib.colors.LogNorm())
+    fig.colorbar(h[3], ax=ax, label="epochs")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.plot([low, top], [low, top], color="black", linewidth=1.0)
+    a = float(np.median(al))
+    ax.axvline(a, color="red", linewidth=1.0)
+    ax.axhline(a, color="red", linewidth=1.0)
+    hmi = int(np.sum((err > pl) & ~alert))
+    mi = int(np.sum((err > pl) & (err <= a) & ~alert))
+    unavailable = int(np.sum(alert))
+    n = len(err)
+    ax.text(0.03, 0.97, "HMI (error > PL, no alert): %d" % hmi, transform=ax.transAxes,
+            va="top", fontsize=8, color="darkred")
+    ax.text(0.03, 0.93, "of which MI (error < AL): %d" % mi, transform=ax.transAxes, va="top",
+            fontsize=8)
+    ax.text(0.97, 0.03, "alert / unavailable: %d (%.2f%%)" % (unavailable, 100.0 * unavailable / n),
+            transform=ax.transAxes, ha="right", fontsize=8)
+    ax.text(0.97, 0.07, "nominal: %d of %d epochs" % (int(np.sum((err <= pl) & ~alert)), n),
+            transform=ax.transAxes, ha="right", fontsize=8)
+    ax.set_xlabel("radial protection level (m)")
+    ax.set_ylabel("radial position error (m)")
+    ax.set_title("Stanford integrity diagram (%s)\nalert limit %.2g m" % (sub, a), fontsize=9)
+    ax.set_xlim(low, top)
+    ax.set_ylim(low, top)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

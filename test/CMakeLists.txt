@@ -24,11 +24,13 @@ foreach(stage IN LISTS PRENAV_TEST_STAGES)
   endforeach()
 endforeach()
 
-# Outside projects, in C and in C++, build against the installed package and replay a
-# recorded run through it: their solutions must agree (test/consumer/run_consumer.cmake).
+# Outside projects, in C, in C++ and C-only, build against the installed and moved package
+# and replay a recorded run through it: their solutions must agree; README's C snippet
+# compiles (test/consumer/run_consumer.cmake).
 add_test(NAME consumer_find_package
   COMMAND ${CMAKE_COMMAND}
     -DPRENAV_BINARY_DIR=${PROJECT_BINARY_DIR}
+    -DPRENAV_SOURCE_DIR=${PROJECT_SOURCE_DIR}
     -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
     -DWORK_DIR=${PROJECT_BINARY_DIR}/consumer_test
     -DPRENAV_SIM=$<TARGET_FILE:prenav_sim>

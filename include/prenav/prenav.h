@@ -41,7 +41,8 @@ typedef enum prenav_status {
   PRENAV_ERROR_RENDERER = 4, /* no OpenGL context through EGL */
   PRENAV_ERROR_IO = 5,       /* a file to read cannot be read or decoded */
   PRENAV_IMU_GAP = 6,        /* the IMU sample was accepted; a gap before it was bridged */
-  PRENAV_IMU_REFUSED = 7,    /* the IMU sample was refused: out of order or not finite */
+  PRENAV_IMU_REFUSED = 7,    /* the IMU sample was refused: out of order, not finite, or its
+                                dt_s longer than the time since the previous sample */
   PRENAV_ERROR_INTERNAL = 99 /* an unexpected failure (the message says what) */
 } prenav_status;
 
@@ -122,7 +123,17 @@ typedef struct prenav_solution {
   int results_too_late;
   int imu_refused;
   int imu_gaps;
+  /* Integrity (nav::Integrity, filter/protection.hpp): protection levels at the configured
+   * risk per epoch (default 1e-7), the phase's radial alert limit and the alert. */
+  double pl_W_m[3];        /* along, lateral, vertical: receiver body x, y, z */
+  double pl_radial_m;      /* sqrt of the three squared */
+  double pl_attitude_deg[3];
+  double alert_limit_m;    /* radial, of the phase set with prenav_set_phase */
+  int integrity_alert;     /* 1: PL above the alert limit, no bound, or lost: do not use */
 } prenav_solution;
+
+/* The formation phase flown (sets the alert limit). */
+typedef enum prenav_phase { PRENAV_PHASE_PRECONTACT = 0, PRENAV_PHASE_CONTACT = 1 } prenav_phase;
 
 /* Create a navigator from a config file (nav::read_navigator_config; presets are found in
  * its folder, $PRENAV_CONFIG_DIR and the installed config folder) and an initial state. */
@@ -141,9 +152,13 @@ prenav_status prenav_feed_frame(prenav_navigator* nav, double capture_t_s, const
                                 int width, int height, size_t stride_bytes, int* outcome);
 /* Wait for the frames in flight and apply them. */
 prenav_status prenav_flush(prenav_navigator* nav);
-/* The estimate; covariance_now != 0 completes the pending covariance step first (a log
- * epoch; see CovarianceAt in the C++ header). */
+/* The estimate; covariance_now != 0 completes the pending covariance step first, on a copy
+ * (a log epoch; see CovarianceAt in the C++ header): queries never change the estimate. */
 prenav_status prenav_get_solution(prenav_navigator* nav, int covariance_now, prenav_solution* out);
+
+/* The phase flown from now on: PRENAV_PHASE_PRECONTACT (alert limit 3 m by default) or
+ * PRENAV_PHASE_CONTACT (1.5 m). */
+prenav_status prenav_set_phase(prenav_navigator* nav, int phase);
 
 /* Decode an image file into an 8-bit gray buffer of the given size (a convenience for
  * replaying datasets; 16-bit images are scaled to 8 bits). */

@@ -235,6 +235,24 @@ prenav_status prenav_get_solution(prenav_navigator* nav, int covariance_now, pre
   out->results_too_late = h.results_too_late;
   out->imu_refused = h.imu_refused;
   out->imu_gaps = h.imu_gaps;
+  const prenav::nav::Integrity& in = s.integrity;
+  put3(in.pl.position_W_m, out->pl_W_m);
+  out->pl_radial_m = in.pl.radial_m;
+  put3(in.pl.attitude_W_deg, out->pl_attitude_deg);
+  out->alert_limit_m = in.alert_limit_m;
+  out->integrity_alert = in.alert ? 1 : 0;
+  return PRENAV_OK;
+}
+
+prenav_status prenav_set_phase(prenav_navigator* nav, int phase) {
+  if (nav == nullptr) return fail(PRENAV_ERROR_ARGUMENT, "prenav_set_phase: a null navigator");
+  if (phase != PRENAV_PHASE_PRECONTACT && phase != PRENAV_PHASE_CONTACT) {
+    return fail(PRENAV_ERROR_ARGUMENT,
+                "prenav_set_phase: phase must be PRENAV_PHASE_PRECONTACT or PRENAV_PHASE_CONTACT, "
+                "got " + std::to_string(phase));
+  }
+  nav->nav->set_phase(phase == PRENAV_PHASE_CONTACT ? prenav::nav::Phase::kContact
+                                                    : prenav::nav::Phase::kPrecontact);
   return PRENAV_OK;
 }
 

@@ -1,6 +1,7 @@
 #include <prenav/eval/run_log.hpp>
 #include <prenav/geo/units.hpp>
 #include <prenav/io/atomic_file.hpp>
+#include <prenav/nav/navigator.hpp>
 
 #include <Eigen/Cholesky>
 
@@ -84,15 +85,29 @@ const char* const kColumns[] = {"t_s",
                                 "meas_sigma_rx_deg",
                                 "meas_sigma_ry_deg",
                                 "meas_sigma_rz_deg",
+                                "pl_x_m",
+                                "pl_y_m",
+                                "pl_z_m",
+                                "pl_radial_m",
+                                "pl_att_x_deg",
+                                "pl_att_y_deg",
+                                "pl_att_z_deg",
+                                "alert_limit_m",
+                                "integrity_alert",
                                 "status",
                                 "fault"};
-constexpr int kNumberColumns = 53;
+constexpr int kNumberColumns = 62;
 constexpr int kColumnCount = kNumberColumns + 2;
-constexpr int kMeasColumns = 19;  // vision_ok and meas_: absent from the first layout's files
+// Layouts: 1 the first (no vision_ok, no meas_), 2 with them, 3 with the integrity columns.
+constexpr int kLayout = 3;
+constexpr int kMeasColumns = 19;       // vision_ok and meas_: from layout 2
+constexpr int kIntegrityColumns = 9;   // pl_ ... integrity_alert: from layout 3
+constexpr int kFirstMeasColumn = kNumberColumns - kIntegrityColumns - kMeasColumns;
+constexpr int kFirstIntegrityColumn = kNumberColumns - kIntegrityColumns;
 
 // Every number of a row, in column order.
 template <typename Sample, typename F>
-void visit_numbers(Sample& s, F&& f, bool with_meas = true) {
+void visit_numbers(Sample& s, F&& f, int layout = kLayout) {
   f(s.t_s);
   for (auto* v :
        {&s.truth_p_W_m, &s.est_p_W_m, &s.truth_rpy_deg, &s.est_rpy_deg, &s.err_p_W_m,
@@ -102,19 +117,26 @@ void visit_numbers(Sample& s, F&& f, bool with_meas = true) {
   f(s.nees);
   f(s.nis);
   f(s.latency_ms);
-  if (!with_meas) return;
+  if (layout < 2) return;
   f(s.vision_ok);
   for (auto* v : {&s.meas_err, &s.meas_sigma_R, &s.meas_sigma_total}) {
     for (int k = 0; k < 6; ++k) f((*v)(k));
   }
+  if (layout < 3) return;
+  for (int k = 0; k < 3; ++k) f(s.pl_W_m(k));
+  f(s.pl_radial_m);
+  for (int k = 0; k < 3; ++k) f(s.pl_att_W_deg(k));
+  f(s.alert_limit_m);
+  f(s.integrity_alert);
 }
 
-// The header, or that of the first layout (without the meas_ columns).
-std::string header(bool with_meas = true) {
+// The header of a layout.
+std::string header(int layout = kLayout) {
   std::string h;
   for (int c = 0; c < kColumnCount; ++c) {
-    const bool meas = c >= kNumberColumns - kMeasColumns && c < kNumberColumns;
-    if (meas && !with_meas) continue;
+    const bool meas = c >= kFirstMeasColumn && c < kFirstIntegrityColumn;
+    const bool integrity = c >= kFirstIntegrityColumn && c < kNumberColumns;
+    if ((meas && layout < 2) || (integrity && layout < 3)) continue;
     if (!h.empty()) h += ',';
     h += kColumns[c];
   }
@@ -176,6 +198,14 @@ void keep_frame_fields(RunSample& to, const RunSample& from) {
   to.meas_sigma_total = from.meas_sigma_total;
 }
 
+void set_integrity(RunSample& row, const nav::Integrity& integrity) {
+  row.pl_W_m = integrity.pl.position_W_m;
+  row.pl_radial_m = integrity.pl.radial_m;
+  row.pl_att_W_deg = integrity.pl.attitude_W_deg;
+  row.alert_limit_m = integrity.alert_limit_m;
+  row.integrity_alert = integrity.alert ? 1.0 : 0.0;
+}
+
 std::string run_file_name(int run_index) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "run_%04d.csv", run_index);
@@ -209,9 +239,7 @@ RunResult read_run_csv(const std::string& path) {
   const auto fail = [&](const std::string& why) {
     throw std::runtime_error(path + ":" + std::to_string(line_no) + ": " + why);
   };
-  const std::string expected = header();
-  const std::string expected_v1 = header(false);
-  bool with_meas = true;
+  int layout = kLayout;
   while (std::getline(f, line)) {
     ++line_no;
     if (line.empty()) continue;
@@ -227,11 +255,8 @@ RunResult read_run_csv(const std::string& path) {
       continue;
     }
     if (!have_header) {
-      if (line == expected_v1) {
-        with_meas = false;
-      } else if (line != expected) {
-        fail("unexpected header (not a prenav_sim run file?)");
-      }
+      while (layout > 0 && line != header(layout)) --layout;
+      if (layout == 0) fail("unexpected header (not a prenav_sim run file?)");
       have_header = true;
       continue;
     }
@@ -248,7 +273,7 @@ RunResult read_run_csv(const std::string& path) {
           if (end == p || *end != ',') fail("malformed number in column " + std::to_string(column));
           p = end + 1;
         },
-        with_meas);
+        layout);
     const char* comma = std::strchr(p, ',');
     if (comma == nullptr) fail("missing fault column");
     const std::string status(p, comma);

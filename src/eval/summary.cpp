@@ -41,6 +41,77 @@ bool beyond(const RunSample& s, double n_sigma) {
   return false;
 }
 
+// Protection levels against the truth, every epoch of every run (the Stanford diagram's
+// counts): hazardously misleading (HMI) = a radial error beyond the radial PL while no alert
+// is raised; misleading (MI) = the same with the error inside the alert limit; available =
+// no alert (the PL inside the AL, a bound, not lost); a false alert = an alert while the true
+// error is inside the alert limit. Null where the runs carry no protection levels (run files
+// before layout 3).
+json protection_block(const std::vector<RunResult>& runs) {
+  long epochs = 0, hmi = 0, mi = 0, alerts = 0, false_alerts = 0, beyond_3d = 0;
+  double max_ratio = 0.0, max_ratio_t = kNaN;
+  int max_ratio_run = -1;
+  int first_accepted_runs = 0, never_accepted = 0;
+  std::vector<double> first_accepted_s;
+  for (const RunResult& r : runs) {
+    double first = kNaN;
+    for (const RunSample& s : r.samples) {
+      if (std::isnan(first) && s.status == nav::FrameOutcome::kAccepted) {
+        first = s.t_s - r.samples.front().t_s;
+      }
+      if (std::isnan(s.pl_radial_m) || std::isnan(s.integrity_alert)) continue;
+      const double e = s.err_p_W_m.norm();
+      if (!std::isfinite(e)) continue;
+      ++epochs;
+      const bool alert = s.integrity_alert > 0.5;
+      alerts += alert;
+      false_alerts += alert && e <= s.alert_limit_m;
+      const bool beyond = e > s.pl_radial_m;
+      beyond_3d += beyond;
+      if (beyond && !alert) {
+        ++hmi;
+        mi += e <= s.alert_limit_m;
+      }
+      if (!alert && s.pl_radial_m > 0.0 && e / s.pl_radial_m > max_ratio) {
+        max_ratio = e / s.pl_radial_m;
+        max_ratio_run = r.run_index;
+        max_ratio_t = s.t_s - r.samples.front().t_s;
+      }
+    }
+    if (std::isnan(first)) {
+      ++never_accepted;
+    } else {
+      ++first_accepted_runs;
+      first_accepted_s.push_back(first);
+    }
+  }
+  std::sort(first_accepted_s.begin(), first_accepted_s.end());
+  json first = {{"runs_with_an_accepted_frame", first_accepted_runs},
+                {"runs_never_accepted", never_accepted},
+                {"median_s", quantile_sorted(first_accepted_s, 0.5)},
+                {"max_s", first_accepted_s.empty() ? json(nullptr) : json(first_accepted_s.back())}};
+  if (epochs == 0) {
+    return {{"epochs", 0}, {"time_to_first_accepted_frame", first}};
+  }
+  const auto n = static_cast<double>(epochs);
+  return {{"rule",
+           "HMI: radial error beyond the radial protection level while no integrity alert; MI: "
+           "the same inside the alert limit; available: no alert; false alert: an alert while "
+           "the radial error is inside the alert limit"},
+          {"epochs", epochs},
+          {"hmi_epochs", hmi},
+          {"mi_epochs", mi},
+          {"error_beyond_pl_epochs", beyond_3d},
+          {"max_error_over_pl_without_alert", max_ratio},
+          {"max_error_over_pl_run", max_ratio_run},
+          {"max_error_over_pl_t_s", max_ratio_t},
+          {"alert_epochs", alerts},
+          {"availability", 1.0 - static_cast<double>(alerts) / n},
+          {"false_alert_epochs", false_alerts},
+          {"false_alert_fraction", static_cast<double>(false_alerts) / n},
+          {"time_to_first_accepted_frame", first}};
+}
+
 json integrity_block(const EnsembleInfo& info, const std::vector<RunResult>& runs) {
   int accepted = 0, gated = 0, no_target = 0, search_failed = 0, dropout = 0;
   // Gated: refused by an integrity check - the NIS gate, the occlusion check of the image
@@ -352,6 +423,7 @@ json summarize(const EnsembleInfo& info, std::vector<RunResult> runs, double wal
   j["update_latency_ms"] = {{"median", quantile_sorted(latency, 0.5)},
                             {"p95", quantile_sorted(latency, 0.95)}};
   j["integrity"] = integrity_block(info, runs);
+  j["protection"] = protection_block(runs);
   j["wall_s"] = wall_s;
   return j;
 }

@@ -5,6 +5,7 @@
 
 #include <Eigen/Cholesky>
 
+#include <algorithm>
 #include <cmath>
 
 namespace prenav::filter {
@@ -71,6 +72,10 @@ void RelativeNavFilter::propagate_covariance() {
   PhiP.noalias() = Phi * P_;
   P_.noalias() = PhiP * Phi.transpose();
   P_ += Qd;
+  for (int k = 0; k < n_separations_; ++k) {
+    const Mat24x6 L = L_sep_[static_cast<std::size_t>(k)];
+    L_sep_[static_cast<std::size_t>(k)].noalias() = Phi * L;
+  }
   if (consider_) {
     // The consider parameters are constants but the pose bias, a Gauss-Markov: decay D and its
     // driving noise sigma^2 (1 - D^2) (exact discretisation).
@@ -131,6 +136,7 @@ UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
   // failing the update is the EKF update (2.18). result's innovation, S and NIS are the
   // prior's (the gate's, evaluate()).
   const NominalState x_prior = x_;
+  const Mat24 P_prior = P_;
   Vec24 dx = Vec24::Zero();
   Mat6x24 Hx = measurement_jacobian(x_prior, config_.camera);
   Mat6x24 HP;
@@ -192,6 +198,7 @@ UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
   KR.noalias() = K * z.R;
   P_.noalias() += KR * K.transpose();
   enforce_covariance();
+  update_separations(IKH, P_prior);
 
   // Feedback and reset: the estimated error goes into the nominal and the error state's mean
   // returns to zero. The reset's Jacobian is I to first order (for psi it is
@@ -223,6 +230,8 @@ void RelativeNavFilter::snapshot(Snapshot& out) const {
   out.C_e_n = C_e_n_;
   out.covariance_repairs = covariance_repairs_;
   out.covariance_finite = covariance_finite_;
+  out.L_sep = L_sep_;
+  out.n_separations = n_separations_;
 }
 
 void RelativeNavFilter::restore(const Snapshot& s) {
@@ -236,6 +245,8 @@ void RelativeNavFilter::restore(const Snapshot& s) {
   C_e_n_ = s.C_e_n;
   covariance_repairs_ = s.covariance_repairs;
   covariance_finite_ = s.covariance_finite;
+  L_sep_ = s.L_sep;
+  n_separations_ = s.n_separations;
 }
 
 void RelativeNavFilter::inflate_covariance(double factor) {
@@ -243,6 +254,29 @@ void RelativeNavFilter::inflate_covariance(double factor) {
   P_ *= factor;
   // The augmented covariance scaled in the state's rows and columns only (PSD kept).
   if (consider_) P_xc_ *= std::sqrt(factor);
+  // The separations are the state's too: their sigmas widen with it.
+  for (int k = 0; k < n_separations_; ++k) L_sep_[static_cast<std::size_t>(k)] *= std::sqrt(factor);
+}
+
+void RelativeNavFilter::update_separations(const Mat24& IKH, const Mat24& P_prior) {
+  // Older hypotheses: both solutions applied this measurement.
+  for (int k = 0; k < n_separations_; ++k) {
+    const Mat24x6 L = L_sep_[static_cast<std::size_t>(k)];
+    L_sep_[static_cast<std::size_t>(k)].noalias() = IKH * L;
+  }
+  // The new one: P- - P+ (= K S K^T with the Schmidt gain), of rank 6 (the measurement's),
+  // factored through its six largest eigenpairs; round-off's negative ones are dropped.
+  const Mat24 D = 0.5 * (P_prior - P_ + (P_prior - P_).transpose());
+  const Eigen::SelfAdjointEigenSolver<Mat24> eig(D);
+  if (eig.info() != Eigen::Success) return;
+  for (int k = std::min(n_separations_, kMaxFaultHypotheses - 1); k > 0; --k) {
+    L_sep_[static_cast<std::size_t>(k)] = L_sep_[static_cast<std::size_t>(k - 1)];
+  }
+  for (int j = 0; j < kMeasDim; ++j) {
+    const int i = kStateDim - 1 - j;  // eigenvalues ascending: the largest last
+    L_sep_[0].col(j) = eig.eigenvectors().col(i) * std::sqrt(std::max(0.0, eig.eigenvalues()(i)));
+  }
+  n_separations_ = std::min(n_separations_ + 1, kMaxFaultHypotheses);
 }
 
 void RelativeNavFilter::enforce_covariance() {

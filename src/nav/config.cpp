@@ -22,6 +22,18 @@ NavigatorConfig read_navigator_config(const std::string& path,
     c.max_frame_rate_hz = n.get_in_range_or("max_frame_rate_hz", 0.01, 1000.0, c.max_frame_rate_hz);
     c.max_gap_intervals = n.get_in_range_or("max_gap_intervals", 1.0, 1e9, c.max_gap_intervals);
     c.vision_timeout_s = n.get_in_range_or("vision_timeout_s", 0.01, 3600.0, c.vision_timeout_s);
+    // Protection levels (filter/protection.hpp) and alert limits.
+    c.protection.integrity_risk =
+        n.get_in_range_or("integrity_risk", 1e-12, 0.5, c.protection.integrity_risk);
+    c.protection.fault_probability =
+        n.get_in_range_or("fault_probability", 1e-12, 1.0, c.protection.fault_probability);
+    c.protection.fault_hypotheses =
+        n.get_int_in_range_or("fault_hypotheses", 0, filter::RelativeNavFilter::kMaxFaultHypotheses,
+                              c.protection.fault_hypotheses);
+    c.alert_limits.precontact_m =
+        n.get_in_range_or("alert_limit_precontact_m", 0.01, 1000.0, c.alert_limits.precontact_m);
+    c.alert_limits.contact_m =
+        n.get_in_range_or("alert_limit_contact_m", 0.01, 1000.0, c.alert_limits.contact_m);
     n.finish();
   }
   // Presets: the file's folder, its parent, then the given folders.

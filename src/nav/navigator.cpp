@@ -6,8 +6,11 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <Eigen/Eigenvalues>
+
 #include "bounded_deque.hpp"
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -17,6 +20,7 @@
 #include <mutex>
 #include <optional>
 #include <stdexcept>
+#include <string>
 #include <thread>
 
 namespace prenav::nav {
@@ -90,12 +94,11 @@ struct SnapshotEntry {
 // Something applied after IMU sample `seq` besides the sample itself, in history order.
 struct Event {
   enum Kind : std::uint8_t {
-    kSync,    // a covariance step to the present (solution(kNow))
-    kMark,    // the same, remembered under a mark: revised solutions are reported
+    kMark,    // solution(kNow, mark): revised solutions are reported (the estimate untouched)
     kFrame,   // a camera frame: a covariance step (its prior), then its result once in
     kPose,    // an external pose measurement (feed_pose)
     kRecord,  // a rejection of this class for the monitor
-  } kind = kSync;
+  } kind = kMark;
   std::uint64_t id = 0;  // unique, increasing with insertion
   std::int64_t seq = 0;
   std::int64_t tag = -1;  // kMark: the mark; kFrame: the frame id
@@ -140,12 +143,21 @@ struct RelativeNavigator::Impl {
       : config(std::move(c)),
         filter(config.filter, x0, P0),
         scratch(config.filter, x0, P0),
+        query(config.filter, x0, P0),
+        protection(config.protection, config.filter.integrity.gate_nis),
         monitor(config.filter.integrity),
         frames(config.filter.integrity.repeated_frame_window_s) {}
 
   NavigatorConfig config;
   filter::RelativeNavFilter filter;   // the live estimate
   filter::RelativeNavFilter scratch;  // reconstructions for delayed priors
+  // solution(kNow): the covariance step to the present is taken on this copy, never on the
+  // live filter, so that a query cannot change later estimates (a step taken early splits the
+  // filter period and so changes the arithmetic of every step after it).
+  filter::RelativeNavFilter query;
+  filter::RelativeNavFilter::Snapshot query_snapshot;
+  filter::ProtectionModel protection;
+  Phase phase = Phase::kPrecontact;
   filter::IntegrityMonitor monitor;
   filter::IntegrityMonitor scratch_monitor;
   vision::FrameHistory frames;
@@ -286,12 +298,8 @@ struct RelativeNavigator::Impl {
   // revised marks and revised frame outcomes.
   void apply(Event& e, filter::RelativeNavFilter& f, filter::IntegrityMonitor& m, bool report) {
     switch (e.kind) {
-      case Event::kSync:
-        f.propagate_covariance();
-        return;
       case Event::kMark:
-        f.propagate_covariance();
-        if (report && on_revision) on_revision(e.tag, make_solution(f, m));
+        if (report && on_revision) on_revision(e.tag, solution_now(f, m));
         return;
       case Event::kRecord:
         m.record(e.record);
@@ -630,6 +638,14 @@ struct RelativeNavigator::Impl {
     health.vision_degraded_s = health.vision_ok ? 0.0 : since - config.vision_timeout_s;
   }
 
+  // The solution of (f, m) with its covariance stepped to f's last sample, f unchanged.
+  Solution solution_now(const filter::RelativeNavFilter& f, const filter::IntegrityMonitor& m) {
+    f.snapshot(query_snapshot);
+    query.restore(query_snapshot);
+    query.propagate_covariance();
+    return make_solution(query, m);
+  }
+
   Solution make_solution(const filter::RelativeNavFilter& f,
                          const filter::IntegrityMonitor& m) const {
     Solution s;
@@ -648,15 +664,79 @@ struct RelativeNavigator::Impl {
     s.cov_v_LW_W.noalias() = J * f.covariance() * J.transpose();
     s.health = health;
     s.health.counts = m.counts();
+    // Protection levels: the fault hypotheses' separations mapped to the relative pose in W.
+    const filter::Mat6x24 JW = filter::relative_jacobian_W(x);
+    std::array<geo::Mat6, filter::RelativeNavFilter::kMaxFaultHypotheses> sep;
+    for (int k = 0; k < f.fault_hypotheses(); ++k) {
+      const geo::Mat6 G = JW * f.separation_factor(k);
+      sep[static_cast<std::size_t>(k)].noalias() = G * G.transpose();
+    }
+    s.integrity.pl = protection.levels(s.relative.cov_W, sep.data(), f.fault_hypotheses());
+    s.integrity.phase = phase;
+    s.integrity.alert_limit_m = config.alert_limits.of(phase);
+    s.integrity.alert = !s.integrity.pl.finite() || !f.covariance_finite() ||
+                        s.integrity.pl.radial_m > s.integrity.alert_limit_m || m.reacquiring();
     return s;
   }
 };
 
 // ---- the public face ---------------------------------------------------------------------
 
+namespace {
+
+// The initial state and covariance a navigator can start from: finite, rotations orthonormal
+// (to the 1e-6 an attitude read from 8 significant digits keeps), P0 symmetric and positive
+// semi-definite (eigenvalues above -1e-12 of the largest: what symmetric round-off leaves).
+void check_initial(const filter::NominalState& x0, const filter::Mat24& P0) {
+  const auto bad = [](const std::string& what) {
+    throw std::invalid_argument("RelativeNavigator: initial state: " + what);
+  };
+  const ins::NavState& w = x0.wing;
+  if (!std::isfinite(w.t_s) || !w.C_b_e.allFinite() || !w.v_eb_e.allFinite() ||
+      !w.p_eb_e.allFinite()) {
+    bad("the wing's time, attitude, velocity and position must be finite");
+  }
+  if (!x0.accel_bias_b.allFinite() || !x0.gyro_bias_b.allFinite()) {
+    bad("the bias estimates must be finite");
+  }
+  if (!std::isfinite(x0.lead.t_s) || !x0.lead.p_L_e.allFinite() || !x0.lead.v_L_L.allFinite() ||
+      !x0.lead.rpy_rad.allFinite()) {
+    bad("the lead's time, position, velocity and attitude must be finite");
+  }
+  if (!(w.C_b_e * w.C_b_e.transpose() - geo::Mat3::Identity()).isZero(1e-6) ||
+      !(w.C_b_e.determinant() > 0.0)) {
+    bad("the wing attitude C_b_e is not a rotation matrix (orthonormal, determinant +1)");
+  }
+  for (int i = 0; i < 24; ++i) {
+    for (int j = 0; j < 24; ++j) {
+      if (!std::isfinite(P0(i, j))) {
+        bad("P0(" + std::to_string(i) + "," + std::to_string(j) + ") is not finite");
+      }
+    }
+  }
+  const double scale = P0.cwiseAbs().maxCoeff();
+  for (int i = 0; i < 24; ++i) {
+    if (P0(i, i) < 0.0) {
+      bad("P0(" + std::to_string(i) + "," + std::to_string(i) + ") = " + std::to_string(P0(i, i)) +
+          ": a variance cannot be negative");
+    }
+  }
+  if (!(P0 - P0.transpose()).isZero(1e-9 * std::max(scale, 1e-300))) {
+    bad("P0 is not symmetric");
+  }
+  const Eigen::SelfAdjointEigenSolver<filter::Mat24> eig(P0, Eigen::EigenvaluesOnly);
+  if (eig.info() != Eigen::Success || eig.eigenvalues().minCoeff() < -1e-12 * scale) {
+    bad("P0 is not positive semi-definite (smallest eigenvalue " +
+        std::to_string(eig.eigenvalues().minCoeff()) + ")");
+  }
+}
+
+}  // namespace
+
 RelativeNavigator::RelativeNavigator(NavigatorConfig config, const filter::NominalState& x0,
                                      const filter::Mat24& P0, MeasurerFactory factory,
                                      FrameMeasurer* borrowed) {
+  check_initial(x0, P0);
   if (!(config.history_s > 0.0) || !(config.max_frame_rate_hz > 0.0) ||
       !(config.max_gap_intervals >= 1.0) || !(config.vision_timeout_s > 0.0)) {
     throw std::invalid_argument(
@@ -736,6 +816,12 @@ ImuStatus RelativeNavigator::feed_imu(const ins::ImuSample& in) noexcept {
   if (!(in.t_s > I.t_s + kTimeTolerance_s)) {
     ++I.health.imu_refused;
     return ImuStatus::kOutOfOrder;
+  }
+  // Increments over more time than passed since the previous sample (beyond half a nominal
+  // interval of timestamp jitter) would integrate time twice: dt_s = 1e9 s four ms on.
+  if (in.dt_s > (in.t_s - I.t_s) + 0.5 * I.nominal_dt_s) {
+    ++I.health.imu_refused;
+    return ImuStatus::kBadInterval;
   }
   ImuStatus status = ImuStatus::kOk;
   ins::ImuSample s = in;
@@ -925,14 +1011,13 @@ int RelativeNavigator::frames_pending() const noexcept {
 
 Solution RelativeNavigator::solution(CovarianceAt at, std::int64_t mark) noexcept {
   Impl& I = *impl_;
-  if (at == CovarianceAt::kNow) {
-    Event& e = I.add_event(mark >= 0 ? Event::kMark : Event::kSync, I.seq);
-    e.tag = mark;
-    I.filter.propagate_covariance();
-  }
   I.refresh_health();
-  return I.make_solution(I.filter, I.monitor);
+  if (at != CovarianceAt::kNow) return I.make_solution(I.filter, I.monitor);
+  if (mark >= 0) I.add_event(Event::kMark, I.seq).tag = mark;
+  return I.solution_now(I.filter, I.monitor);
 }
+
+void RelativeNavigator::set_phase(Phase phase) noexcept { impl_->phase = phase; }
 
 void RelativeNavigator::set_solution_callback(std::function<void(const Solution&)> callback) {
   impl_->on_solution = std::move(callback);

@@ -162,6 +162,7 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
     eval::RunSample& row = out.run.samples[k];
     eval::RunSample fresh = eval::make_row(s.relative, row_truth[k] ? &*row_truth[k] : nullptr);
     eval::keep_frame_fields(fresh, row);
+    eval::set_integrity(fresh, s.integrity);
     row = fresh;
     out.estimates[k] = s.relative;
   });
@@ -225,6 +226,7 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
     eval::RunSample& slot = out.run.samples[row_index];
     eval::RunSample row = eval::make_row(est.relative, tru ? &*tru : nullptr);
     eval::keep_frame_fields(row, slot);
+    eval::set_integrity(row, est.integrity);
     row.vision_ok = nav.health().vision_ok ? 1.0 : 0.0;
     slot = row;
     out.estimates[row_index] = est.relative;

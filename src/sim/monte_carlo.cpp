@@ -257,6 +257,26 @@ namespace {
 // A run abandoned because the ensemble was interrupted (never escapes run_all).
 struct Interrupted {};
 
+// The phase the autopilot flies at trajectory time t: contact once the schedule holds the
+// contact position (a transition counts as its approach phase until it ends there).
+nav::Phase phase_at(const dynamics::FormationSchedule& schedule, double t_s) {
+  using Mode = dynamics::FormationSchedule::Mode;
+  using Position = dynamics::FormationPosition;
+  switch (schedule.mode) {
+    case Mode::kContact:
+      return nav::Phase::kContact;
+    case Mode::kPrecontact:
+      return nav::Phase::kPrecontact;
+    case Mode::kTransition:
+      break;
+  }
+  const bool after = t_s >= schedule.t_start_s + schedule.duration_s;
+  const bool before = t_s < schedule.t_start_s;
+  const bool contact = (after && schedule.to == Position::kContact) ||
+                       (before && schedule.from == Position::kContact);
+  return contact ? nav::Phase::kContact : nav::Phase::kPrecontact;
+}
+
 }  // namespace
 
 RunResult MonteCarlo::run(int run_index) const {
@@ -466,8 +486,11 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
                            imu.accel_bias_m_per_s2());
     }
     // The logged covariance is that of the logged time.
+    // The phase flown (the autopilot's, from the schedule): it sets the alert limit.
+    nav.set_phase(phase_at(s.formation.schedule, nav.filter().nominal().wing.t_s));
     const nav::Solution est = nav.solution(nav::CovarianceAt::kNow);
     RunSample row = eval::make_row(est.relative, &T.solution[e]);
+    eval::set_integrity(row, est.integrity);
     row.status = status;
     row.fault = fault;
     row.nis = nis;

@@ -1,6 +1,7 @@
 // A C++ program outside the project: replays a dataset through the installed prenav's C++ API
 // (nav::RelativeNavigator) and prints the solution after every frame, as consumer.c does.
 //   consumer_cpp DATASET NAVIGATOR.yaml OUT.txt
+#include <prenav/io/data_paths.hpp>
 #include <prenav/io/dataset.hpp>
 #include <prenav/nav/navigator.hpp>
 
@@ -16,10 +17,9 @@ int main(int argc, char** argv) {
   }
   try {
     const prenav::io::Dataset d = prenav::io::load_dataset(argv[1]);
-    std::vector<std::string> config_dirs;
-    if (const char* dir = std::getenv("PRENAV_CONFIG_DIR")) config_dirs.emplace_back(dir);
+    // Presets as the installed library finds them: $PRENAV_CONFIG_DIR, then beside itself.
     const prenav::nav::NavigatorConfig config =
-        prenav::nav::read_navigator_config(argv[2], config_dirs);
+        prenav::nav::read_navigator_config(argv[2], prenav::io::config_dirs());
     prenav::nav::RelativeNavigator nav(
         config, d.initial->x, d.initial->P0 ? *d.initial->P0 : config.filter.initial_covariance());
     std::FILE* out = std::fopen(argv[3], "w");

@@ -12,6 +12,8 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <random>
+#include <string>
 #include <vector>
 
 namespace prenav::nav {
@@ -194,8 +196,103 @@ TEST(Navigator, ImuGapsAreBridgedAndBadSamplesRefused) {
   bad = truth().imu(501);
   bad.dt_s = 0.0;
   EXPECT_EQ(nav.feed_imu(bad), ImuStatus::kNonFinite);
-  EXPECT_EQ(nav.health().imu_refused, 3);
+  // Increments over 1e9 s stamped 10 ms after the previous sample (issue 21, N6: accepted
+  // before, the state ran to 1e32 m); half an interval of timestamp jitter is still taken.
+  bad = truth().imu(501);
+  bad.dt_s = 1e9;
+  EXPECT_EQ(nav.feed_imu(bad), ImuStatus::kBadInterval);
+  bad.dt_s = kImuDt_s * 1.6;
+  EXPECT_EQ(nav.feed_imu(bad), ImuStatus::kBadInterval);
+  EXPECT_EQ(nav.health().imu_refused, 5);
   EXPECT_EQ(nav.solution().t_s, 5.0);
+  const filter::RelativeNavSolution before = nav.solution().relative;
+  bad.dt_s = kImuDt_s * 1.4;  // jitter: taken
+  EXPECT_EQ(nav.feed_imu(bad), ImuStatus::kOk);
+  EXPECT_TRUE(nav.solution().relative.p_LW_W_m.allFinite());
+  EXPECT_LT((nav.solution().relative.p_LW_W_m - before.p_LW_W_m).norm(), 1.0);
+}
+
+// A query never changes the estimate (issue 21: solution(kNow) used to take the pending
+// covariance step on the live filter, which split the filter period and moved later estimates
+// by up to 2.1 mm). The same samples and frames, with and without queries at random samples
+// (fixed seed), marks among them: every later solution bit for bit the same.
+TEST(Navigator, QueriesAtAnyTimeNeverChangeTheEstimate) {
+  const NavigatorConfig c = testing::config(WorkerMode::kSynchronous);
+  const auto feed = [](RelativeNavigator& n, int k) {
+    if (k % 100 == 50 && k <= 1000) n.feed_frame(k * kImuDt_s, frame(k * kImuDt_s));
+  };
+  RelativeNavigator quiet = make(c, factory_of(Oracle()));
+  std::vector<Solution> a;
+  for (int k = 1; k <= 1100; ++k) {
+    ASSERT_EQ(quiet.feed_imu(truth().imu(k)), ImuStatus::kOk);
+    feed(quiet, k);
+    a.push_back(quiet.solution());
+  }
+  RelativeNavigator asked = make(c, factory_of(Oracle()));
+  std::mt19937 rng(21);
+  std::bernoulli_distribution ask(0.3);
+  int queries = 0;
+  for (int k = 1; k <= 1100; ++k) {
+    ASSERT_EQ(asked.feed_imu(truth().imu(k)), ImuStatus::kOk);
+    if (ask(rng)) {
+      asked.solution(CovarianceAt::kNow, ask(rng) ? k : -1);
+      ++queries;
+    }
+    feed(asked, k);
+    if (ask(rng)) {
+      asked.solution(CovarianceAt::kNow);
+      ++queries;
+    }
+    const Solution b = asked.solution();
+    expect_same(a[static_cast<std::size_t>(k - 1)], b);
+    ASSERT_EQ(a[static_cast<std::size_t>(k - 1)].covariance_t_s, b.covariance_t_s) << k;
+    if (::testing::Test::HasFailure()) FAIL() << "first difference at sample " << k;
+  }
+  EXPECT_GT(queries, 500);
+  EXPECT_EQ(a.back().health.counts.accepted, 10);
+  // A query's covariance is the live one stepped to the present: a full step from the last one.
+  const Solution now = asked.solution(CovarianceAt::kNow);
+  EXPECT_EQ(now.covariance_t_s, now.t_s);
+}
+
+// A start the filter cannot take is refused by the constructor, naming what is wrong (issue
+// 21, N7: a NaN state and a negative variance were accepted and gave NaN solutions).
+TEST(Navigator, AnInitialStateOrCovarianceThatCannotBeIsRefused) {
+  NavigatorConfig c = testing::config(WorkerMode::kSynchronous);
+  c.has_image = false;
+  const filter::Mat24 P0 = c.filter.initial_covariance();
+  const auto refused = [&](const filter::NominalState& x, const filter::Mat24& P,
+                           const std::string& says) {
+    try {
+      RelativeNavigator nav(c, x, P);
+      ADD_FAILURE() << "accepted; expected a refusal saying '" << says << "'";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  };
+  filter::NominalState x = truth().at(0.0);
+  x.wing.p_eb_e.x() = std::numeric_limits<double>::quiet_NaN();
+  refused(x, P0, "must be finite");
+  x = truth().at(0.0);
+  x.lead.rpy_rad.z() = std::numeric_limits<double>::infinity();
+  refused(x, P0, "must be finite");
+  x = truth().at(0.0);
+  x.wing.C_b_e *= 2.0;
+  refused(x, P0, "not a rotation");
+  x = truth().at(0.0);
+  filter::Mat24 P = P0;
+  P(3, 3) = -1.0;
+  refused(x, P, "P0(3,3)");
+  P = P0;
+  P(2, 5) = std::numeric_limits<double>::quiet_NaN();
+  refused(x, P, "not finite");
+  P = P0;
+  P(0, 1) = P(1, 0) = 2.0 * std::sqrt(P(0, 0) * P(1, 1));  // correlation 2: not PSD
+  refused(x, P, "positive semi-definite");
+  P = P0;
+  P(0, 1) = 0.5 * std::sqrt(P(0, 0) * P(1, 1));  // one side only
+  refused(x, P, "symmetric");
+  EXPECT_NO_THROW(RelativeNavigator(c, truth().at(0.0), P0));
 }
 
 // The oracle's pose moved by `sigmas` along the first Cholesky column of the prior it is

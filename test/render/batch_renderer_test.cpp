@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "render/test_support.hpp"
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -491,19 +492,25 @@ TEST(BatchRenderer, RendersTheFlightGearModel) {
               fg.triangle_count(), got.centroid.x, got.centroid.y, ref.centroid.x, ref.centroid.y);
 }
 
-// Shader lookup order: the explicit folder, $PRENAV_SHADER_DIR, beside the executable, the
-// install folder, the build tree; a folder without the shaders is passed over.
+// Shader lookup order (io::shader_dirs): the explicit folder, $PRENAV_SHADER_DIR, beside the
+// binary holding the library (an installed prefix), the install folder, the build tree; folders
+// that do not exist are left out but for the first two, and a folder without the shaders is
+// passed over.
 TEST(BatchRenderer, ShaderSearchOrder) {
   ::setenv("PRENAV_SHADER_DIR", "/env/shaders", 1);
   const auto paths = shader_search_paths("/explicit/shaders");
   ::unsetenv("PRENAV_SHADER_DIR");
-  ASSERT_EQ(paths.size(), 5u);
+  ASSERT_GE(paths.size(), 3u);
   EXPECT_EQ(paths[0], "/explicit/shaders");
   EXPECT_EQ(paths[1], "/env/shaders");
-  EXPECT_NE(paths[2].find("share/prenav/shaders"), std::string::npos);
-  EXPECT_NE(paths[3].find("prenav/shaders"), std::string::npos);  // install folder
-  EXPECT_EQ(paths[4], std::string(PRENAV_BINARY_DIR) + "/share/prenav/shaders");
-  EXPECT_EQ(shader_search_paths("").size(), 3u);  // neither explicit nor environment
+  for (std::size_t k = 2; k < paths.size(); ++k) {
+    EXPECT_TRUE(std::filesystem::is_directory(paths[k])) << paths[k];
+  }
+  // The build tree's copy is found (beside the library in build/src, or as the last resort).
+  const std::string build_copy =
+      std::filesystem::weakly_canonical(std::string(PRENAV_BINARY_DIR) + "/share/prenav/shaders");
+  EXPECT_NE(std::find(paths.begin(), paths.end(), build_copy), paths.end());
+  EXPECT_EQ(shader_search_paths("").size(), paths.size() - 2);  // neither explicit nor env
   RendererConfig c = small_config(64, 48);
   c.shader_dir = "/nonexistent/shaders";  // passed over: the build tree's copy is found
   c.max_tiles = 1;

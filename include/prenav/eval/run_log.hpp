@@ -18,6 +18,10 @@
 #include <string>
 #include <vector>
 
+namespace prenav::nav {
+struct Integrity;
+}
+
 namespace prenav::eval {
 
 /// What was done to a frame before the estimator saw it (sim/faults.hpp injects these; a
@@ -63,6 +67,13 @@ struct RunSample {
   geo::Vec6 meas_err = geo::Vec6::Constant(std::numeric_limits<double>::quiet_NaN());
   geo::Vec6 meas_sigma_R = geo::Vec6::Constant(std::numeric_limits<double>::quiet_NaN());
   geo::Vec6 meas_sigma_total = geo::Vec6::Constant(std::numeric_limits<double>::quiet_NaN());
+  // Integrity (nav::Integrity): protection levels, the phase's alert limit, the alert (1/0);
+  // NaN where not known (run files before layout 3, replays without a navigator).
+  geo::Vec3 pl_W_m = geo::Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+  double pl_radial_m = std::numeric_limits<double>::quiet_NaN();
+  geo::Vec3 pl_att_W_deg = geo::Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+  double alert_limit_m = std::numeric_limits<double>::quiet_NaN();
+  double integrity_alert = std::numeric_limits<double>::quiet_NaN();
   nav::FrameOutcome status = nav::FrameOutcome::kNone;
   FrameFault fault = FrameFault::kNone;
 };
@@ -86,6 +97,9 @@ void set_measurement(RunSample& row, const geo::RelativePoseMeasurement& z,
 /// Copy the fields a row's later rewrite (a revision) must keep: status, nis, latency,
 /// vision_ok, meas_.
 void keep_frame_fields(RunSample& to, const RunSample& from);
+
+/// Fill a row's integrity fields from a solution's.
+void set_integrity(RunSample& row, const nav::Integrity& integrity);
 
 /// Write one run as CSV (see above). `source` names what made it (a scenario). Throws
 /// std::runtime_error when the file cannot be written (an existing file is left as it was).

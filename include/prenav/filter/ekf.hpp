@@ -18,6 +18,8 @@
 #include <prenav/ins/imu_sample.hpp>
 #include <prenav/ins/strapdown.hpp>
 
+#include <array>
+
 namespace prenav::filter {
 
 /// What one update did.
@@ -74,6 +76,18 @@ class RelativeNavFilter {
   /// The analytical measurement Jacobian at the current nominal.
   Mat6x24 H() const;
 
+  /// Fault hypotheses for the protection levels (filter/protection.hpp): for each of the
+  /// last kMaxFaultHypotheses applied measurements (newest first), a factor L of the
+  /// covariance of the separation between this solution and the one that would have left that
+  /// measurement out, L L^T = cov(x_hat - x_hat_without). At the update it is K S^(1/2)
+  /// (P- - P+ = K S K^T); it then follows the separation's own dynamics: L <- Phi L at each
+  /// covariance step (both solutions see the same IMU and process noise) and L <- (I - K H) L
+  /// at each later update (both apply the same measurement) - Joerger & Pervan's Kalman-filter
+  /// solution separation for a fault in one measurement.
+  static constexpr int kMaxFaultHypotheses = 4;
+  int fault_hypotheses() const { return n_separations_; }
+  const Mat24x6& separation_factor(int k) const { return L_sep_[static_cast<std::size_t>(k)]; }
+
   /// Everything propagate(), propagate_covariance(), update() and inflate_covariance() change,
   /// in fixed-size members: the filter at one instant. The navigator (nav/navigator.hpp) keeps
   /// a ring of them to apply a delayed measurement at its capture time; restoring one and
@@ -89,6 +103,8 @@ class RelativeNavFilter {
     Mat3 C_e_n = Mat3::Identity();
     int covariance_repairs = 0;
     bool covariance_finite = true;
+    std::array<Mat24x6, kMaxFaultHypotheses> L_sep{};
+    int n_separations = 0;
   };
   void snapshot(Snapshot& out) const;
   void restore(const Snapshot& s);
@@ -123,7 +139,10 @@ class RelativeNavFilter {
   Mat3 C_e_n_ = Mat3::Identity();  // NED at the wing, refreshed at each covariance step
   int covariance_repairs_ = 0;
   bool covariance_finite_ = true;
+  std::array<Mat24x6, kMaxFaultHypotheses> L_sep_{};
+  int n_separations_ = 0;
   void enforce_covariance();
+  void update_separations(const Mat24& IKH, const Mat24& P_prior);
 };
 
 }  // namespace prenav::filter

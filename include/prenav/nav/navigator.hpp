@@ -55,6 +55,7 @@
 #include <prenav/filter/config.hpp>
 #include <prenav/filter/ekf.hpp>
 #include <prenav/filter/health.hpp>
+#include <prenav/filter/protection.hpp>
 #include <prenav/geo/relative_pose.hpp>
 #include <prenav/ins/imu_sample.hpp>
 #include <prenav/nav/outcome.hpp>
@@ -104,8 +105,24 @@ struct ImageConfig {
   geo::Vec6 extra_R_sigma = geo::Vec6::Zero();
 };
 
+/// The formation phase flight software flies (it sets the alert limit of the integrity alert).
+enum class Phase : std::uint8_t { kPrecontact, kContact };
+inline constexpr io::EnumName<Phase> kPhaseNames[] = {{Phase::kPrecontact, "precontact"},
+                                                      {Phase::kContact, "contact"}};
+
+/// Radial alert limits per phase: the largest relative-position error the phase tolerates.
+/// Contact: the boom's 5 ft envelope (Ross); pre-contact: 3 m, the station's spacing margin.
+struct AlertLimits {
+  double precontact_m = 3.0;
+  double contact_m = 1.5;
+  double of(Phase p) const { return p == Phase::kContact ? contact_m : precontact_m; }
+};
+
 struct NavigatorConfig {
   filter::FilterConfig filter;
+  // Protection levels (filter/protection.hpp) and the alert limits they are held to.
+  filter::ProtectionConfig protection;
+  AlertLimits alert_limits;
   bool has_image = false;  // true: frames are measured with `image`; false: IMU and poses only
   ImageConfig image;
   WorkerMode mode = WorkerMode::kThread;
@@ -163,12 +180,14 @@ enum class ImuStatus : std::uint8_t {
   kGap,         // accepted; the gap before it was bridged with its rates
   kOutOfOrder,  // refused: not after the previous sample
   kNonFinite,   // refused: NaN or infinity, or a non-positive interval
+  kBadInterval,  // refused: its interval (t_s - dt_s, t_s] starts before the previous sample
 };
 inline constexpr io::EnumName<ImuStatus> kImuStatusNames[] = {
     {ImuStatus::kOk, "ok"},
     {ImuStatus::kGap, "gap"},
     {ImuStatus::kOutOfOrder, "out_of_order"},
-    {ImuStatus::kNonFinite, "non_finite"}};
+    {ImuStatus::kNonFinite, "non_finite"},
+    {ImuStatus::kBadInterval, "bad_interval"}};
 
 /// The navigator's state of health, in every Solution.
 struct Health {
@@ -194,6 +213,18 @@ struct Health {
   bool worker_failed = false;  // the worker's measurer threw (no further frames are measured)
 };
 
+/// How large the error can be, in every Solution: protection levels at the configured
+/// integrity risk (filter/protection.hpp) and the alert. The alert is raised when the radial
+/// protection level exceeds the phase's alert limit, when there is no bound (a covariance that
+/// is not finite), and while the navigator is lost (K rejections in a row: re-acquiring) - in
+/// the same call that makes the solution, so within the frame that causes it.
+struct Integrity {
+  filter::ProtectionLevels pl;
+  Phase phase = Phase::kPrecontact;
+  double alert_limit_m = 0.0;  // radial, of the phase
+  bool alert = true;
+};
+
 /// The estimate at the last IMU sample.
 struct Solution {
   double t_s = 0.0;             // time of the estimate (the last IMU sample)
@@ -213,6 +244,7 @@ struct Solution {
   geo::Mat3 cov_v_L_L = geo::Mat3::Zero();
   geo::Mat3 cov_v_LW_W = geo::Mat3::Zero();
   Health health;
+  Integrity integrity;
 };
 
 /// One frame's outcome, for the frame callback (and feed_frame's return in kSynchronous mode).
@@ -236,8 +268,8 @@ struct FrameReport {
 /// Where a Solution's covariances are taken.
 enum class CovarianceAt : std::uint8_t {
   kLastStep,  // as of the last covariance step (<= one filter period old): no extra work
-  kNow,       // the pending covariance step completed first (a log epoch): this changes where
-              // later covariance steps fall, and is remembered for re-propagation
+  kNow,       // the pending covariance step completed first, on a copy (a log epoch): the
+              // live estimate is untouched, so queries never change later estimates
 };
 
 class RelativeNavigator {
@@ -288,6 +320,8 @@ class RelativeNavigator {
   /// solution is remembered as the mark's: when a delayed measurement is applied before it,
   /// the revision callback receives the mark's solution again, with the measurement in.
   Solution solution(CovarianceAt at = CovarianceAt::kLastStep, std::int64_t mark = -1) noexcept;
+  /// The phase flown from now on (its alert limit judges the protection levels).
+  void set_phase(Phase phase) noexcept;
 
   void set_solution_callback(std::function<void(const Solution&)> callback);  // per IMU sample
   void set_frame_callback(std::function<void(const FrameReport&)> callback);
