@@ -191,8 +191,8 @@ int main(int argc, char** argv) {
                  "also write the live solution as MAVLink ODOMETRY (#331) fields, one CSV line "
                  "per logged epoch");
   app.add_option("--ros-pose", ros_path,
-                 "also write it as ROS geometry_msgs/PoseWithCovariance fields (REP 103 FLU "
-                 "axes), one CSV line per logged epoch");
+                 "also write it as ROS geometry_msgs/PoseWithCovarianceStamped fields (REP 103 "
+                 "FLU axes), one CSV line per logged epoch");
   app.add_option("--odometry-subject", subject_name,
                  "tanker: the tanker's pose relative to the receiver (default); receiver: the "
                  "receiver's pose in the tanker's body frame")
@@ -271,7 +271,7 @@ int main(int argc, char** argv) {
     }
     if (!ros_path.empty()) {
       ros = std::make_unique<LineFile>(
-          ros_path, "--ros-pose", prenav::nav::csv_header(prenav::nav::RosPoseWithCovariance{}));
+          ros_path, "--ros-pose", prenav::nav::csv_header(prenav::nav::RosPoseWithCovarianceStamped{}));
     }
     const prenav::replay::ReplayResult r = engine->run(
         [&](const prenav::eval::RunSample&, std::int64_t t_ns, const prenav::nav::Solution& est) {

@@ -14,8 +14,6 @@ namespace prenav::nav {
 
 namespace {
 
-constexpr float kNaNf = std::numeric_limits<float>::quiet_NaN();
-
 // A pose of a child frame in a parent frame: position p, rotation R (child -> parent), the
 // covariance of [dp; dtheta] with p_true = p + dp and R_true = exp([dtheta x]) R (dtheta in
 // parent axes), and a velocity with its covariance.
@@ -107,22 +105,24 @@ MavlinkOdometry to_mavlink_odometry(const Solution& s, OdometrySubject subject, 
   m.vx = static_cast<float>(p.v.x());
   m.vy = static_cast<float>(p.v.y());
   m.vz = static_cast<float>(p.v.z());
-  m.rollspeed = m.pitchspeed = m.yawspeed = kNaNf;
+  m.rollspeed = m.pitchspeed = m.yawspeed = 0.0f;  // not estimated: see outputs.hpp
   // Euler-angle covariance: R(rpy + d) = exp([(E d) x]) R(rpy) to first order, so the angle
   // errors are d = E^-1 dtheta.
   geo::Mat6 T = geo::Mat6::Identity();
   T.block<3, 3>(3, 3) = filter::detail::euler_rate_matrix(geo::dcm_to_euler(p.R)).inverse();
   m.pose_covariance = upper_triangle(T * p.cov * T.transpose());
-  geo::Mat6 vel = geo::Mat6::Constant(std::numeric_limits<double>::quiet_NaN());
+  geo::Mat6 vel = geo::Mat6::Zero();
   vel.block<3, 3>(0, 0) = p.cov_v;
+  vel.block<3, 3>(3, 3) = geo::Mat3::Identity() * (kUnestimatedRateSigma_rad_per_s *
+                                                   kUnestimatedRateSigma_rad_per_s);
   m.velocity_covariance = upper_triangle(vel);
   m.reset_counter = static_cast<std::uint8_t>(s.health.reacquisitions & 0xFF);
-  m.estimator_type = kMavEstimatorVision;
+  m.estimator_type = kMavEstimatorVio;
   m.quality = odometry_quality(s, vision_timeout_s);
   return m;
 }
 
-RosPoseWithCovariance to_ros_pose(const Solution& s, OdometrySubject subject, RosAxes axes) {
+RosPoseWithCovarianceStamped to_ros_pose(const Solution& s, OdometrySubject subject, RosAxes axes) {
   Pose p = pose_of(s, subject, ParentAxes::kBodyFrd);
   const char* suffix = axes == RosAxes::kFlu ? "_flu" : "_frd";
   if (axes == RosAxes::kFlu) {
@@ -135,10 +135,14 @@ RosPoseWithCovariance to_ros_pose(const Solution& s, OdometrySubject subject, Ro
     p.R = F * p.R * F;
     p.cov = F6 * p.cov * F6;
   }
-  RosPoseWithCovariance r;
+  RosPoseWithCovarianceStamped r;
+  // builtin_interfaces/Time: whole seconds (floor) and the nanoseconds after them.
+  const std::int64_t t_ns = std::llround(s.t_s * 1e9);
+  const std::int64_t sec = t_ns >= 0 ? t_ns / 1000000000 : -((-t_ns + 999999999) / 1000000000);
+  r.stamp_sec = static_cast<std::int32_t>(sec);
+  r.stamp_nanosec = static_cast<std::uint32_t>(t_ns - sec * 1000000000);
   const bool tanker = subject == OdometrySubject::kTankerFromReceiver;
   r.frame_id = std::string(tanker ? "receiver" : "tanker") + suffix;
-  r.child_frame_id = std::string(tanker ? "tanker" : "receiver") + suffix;
   for (int k = 0; k < 3; ++k) r.position[k] = p.p(k);
   const geo::Quat q = geo::dcm_to_quat(p.R);
   r.orientation[0] = q.x();
@@ -204,9 +208,9 @@ std::string csv_line(const MavlinkOdometry& m) {
   return s;
 }
 
-std::string csv_header(const RosPoseWithCovariance&) {
+std::string csv_header(const RosPoseWithCovarianceStamped&) {
   std::string s;
-  for (const char* n : {"frame_id", "child_frame_id", "position_x", "position_y", "position_z",
+  for (const char* n : {"stamp_sec", "stamp_nanosec", "frame_id", "position_x", "position_y", "position_z",
                         "orientation_x", "orientation_y", "orientation_z", "orientation_w"}) {
     add(s, n);
   }
@@ -214,8 +218,11 @@ std::string csv_header(const RosPoseWithCovariance&) {
   return s;
 }
 
-std::string csv_line(const RosPoseWithCovariance& r) {
-  std::string s = r.frame_id + "," + r.child_frame_id;
+std::string csv_line(const RosPoseWithCovarianceStamped& r) {
+  std::string s;
+  num(s, r.stamp_sec);
+  num(s, r.stamp_nanosec);
+  s += "," + r.frame_id;
   for (double x : r.position) num(s, x);
   for (double x : r.orientation) num(s, x);
   for (double x : r.covariance) num(s, x);

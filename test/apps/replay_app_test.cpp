@@ -132,7 +132,22 @@ TEST(PrenavReplayApp, WritesTheMavlinkAndRosStreamsOneLinePerEpoch) {
   EXPECT_EQ(f[1], 12.0);
   EXPECT_GT(f[3], 0.0);
   EXPECT_NEAR(f[6], 1.0, 1e-3);
-  EXPECT_EQ(ros[1].substr(0, 24), "receiver_flu,tanker_flu,");
+  // Issue 21 M1: every field a number (the angular speeds 0, not NaN; the velocity covariance
+  // all finite, its only "unknown" being a NaN first element), estimator MAV_ESTIMATOR_TYPE_VIO.
+  for (std::size_t k = 0; k < f.size(); ++k) EXPECT_TRUE(std::isfinite(f[k])) << "field " << k;
+  EXPECT_EQ(f[13], 0.0);  // rollspeed
+  EXPECT_EQ(f[59], 3.0);  // estimator_type
+  // Issue 21 M2: PoseWithCovarianceStamped: the header's stamp and frame_id, no child frame.
+  EXPECT_EQ(ros[0].substr(0, 33), "stamp_sec,stamp_nanosec,frame_id,");
+  EXPECT_EQ(ros[0].find("child"), std::string::npos);
+  std::istringstream rin(ros[1]);
+  std::string sec, nanosec, frame;
+  std::getline(rin, sec, ',');
+  std::getline(rin, nanosec, ',');
+  std::getline(rin, frame, ',');
+  EXPECT_GT(std::stoll(sec), 0) << ros[1];
+  EXPECT_LT(std::stoll(nanosec), 1000000000LL) << ros[1];
+  EXPECT_EQ(frame, "receiver_flu") << ros[1];
   // A stream path that cannot be written is a bad argument, named.
   const Result bad = run(d.string() + " --config " + kScenario + " --out " + out.string() +
                          " --no-plots --ros-pose /sys/nope/pose.csv");

@@ -91,14 +91,21 @@ TEST(MavlinkOdometry, TankerFromReceiverFollowsTheMessageDefinition) {
     }
   }
   EXPECT_EQ(triangle_index(5, 5), 20);
-  // Linear velocity known, angular rates not estimated (NaN), its covariance likewise.
+  // Linear velocity known; the angular speeds are required floats with no "unknown" value
+  // (issue 21 M1): 0, not estimated, with a 1 rad/s sigma. The covariance is either unknown
+  // (NaN first element, the rest ignored) or all finite: here all finite.
   EXPECT_FLOAT_EQ(m.vx, 0.5f);
-  EXPECT_TRUE(std::isnan(m.rollspeed));
+  for (float w : {m.rollspeed, m.pitchspeed, m.yawspeed}) EXPECT_EQ(w, 0.0f);
   EXPECT_FLOAT_EQ(m.velocity_covariance[0], 0.01f);
   EXPECT_FLOAT_EQ(m.velocity_covariance[triangle_index(2, 2)], 0.03f);
-  EXPECT_TRUE(std::isnan(m.velocity_covariance[triangle_index(3, 3)]));
+  for (int i = 3; i < 6; ++i) {
+    EXPECT_FLOAT_EQ(m.velocity_covariance[static_cast<std::size_t>(triangle_index(i, i))], 1.0f);
+  }
+  EXPECT_FLOAT_EQ(m.velocity_covariance[triangle_index(0, 3)], 0.0f);
+  for (float c : m.velocity_covariance) EXPECT_TRUE(std::isfinite(c));
+  for (float c : m.pose_covariance) EXPECT_TRUE(std::isfinite(c));
   EXPECT_EQ(m.reset_counter, 2);   // 258 mod 256
-  EXPECT_EQ(m.estimator_type, 2);  // MAV_ESTIMATOR_TYPE_VISION
+  EXPECT_EQ(m.estimator_type, 3);  // MAV_ESTIMATOR_TYPE_VIO: an INS aided by a camera
   EXPECT_EQ(m.quality, 100);       // vision good, no rejection
   // NED axes: the pose resolved in the NED frame at the receiver.
   const MavlinkOdometry n =
@@ -156,10 +163,15 @@ TEST(MavlinkOdometry, QualityFollowsHealth) {
 
 TEST(RosPose, FrdAndFluFollowTheMessageDefinition) {
   const Solution s = solution();
-  const RosPoseWithCovariance frd =
+  const RosPoseWithCovarianceStamped frd =
       to_ros_pose(s, OdometrySubject::kTankerFromReceiver, RosAxes::kFrd);
+  // std_msgs/Header: stamp (sec, nanosec) and frame_id; the message has no child frame.
+  EXPECT_EQ(frd.stamp_sec, 12);
+  EXPECT_EQ(frd.stamp_nanosec, 345678000u);
   EXPECT_EQ(frd.frame_id, "receiver_frd");
-  EXPECT_EQ(frd.child_frame_id, "tanker_frd");
+  EXPECT_EQ(csv_header(frd).substr(0, 37), "stamp_sec,stamp_nanosec,frame_id,posi");
+  EXPECT_EQ(csv_header(frd).find("child"), std::string::npos);
+  EXPECT_EQ(csv_line(frd).substr(0, 29), "12,345678000,receiver_frd,40,");
   EXPECT_DOUBLE_EQ(frd.position[1], -3.0);
   // orientation = (x, y, z, w).
   const geo::Quat q(frd.orientation[3], frd.orientation[0], frd.orientation[1], frd.orientation[2]);
@@ -173,7 +185,7 @@ TEST(RosPose, FrdAndFluFollowTheMessageDefinition) {
     }
   }
   // REP 103 body axes: x forward, y left, z up in both frames.
-  const RosPoseWithCovariance flu = to_ros_pose(s, OdometrySubject::kTankerFromReceiver);
+  const RosPoseWithCovarianceStamped flu = to_ros_pose(s, OdometrySubject::kTankerFromReceiver);
   EXPECT_EQ(flu.frame_id, "receiver_flu");
   EXPECT_DOUBLE_EQ(flu.position[0], 40.0);
   EXPECT_DOUBLE_EQ(flu.position[1], 3.0);
