@@ -88,7 +88,12 @@ void make_plots(const std::string& out_dir, const std::string& script) {
 }
 
 void print_summary(const json& s) {
+  // A figure not computed is null in the summary: said so, never printed as "nan".
   const auto v3 = [&](const json& a) {
+    if (!a.is_array() || a.size() != 3 || !a[0].is_number() || !a[1].is_number() ||
+        !a[2].is_number()) {
+      return std::string("not computed");
+    }
     return fmt::format("[{:.3f}, {:.3f}, {:.3f}]", a[0].get<double>(), a[1].get<double>(),
                        a[2].get<double>());
   };
@@ -96,6 +101,8 @@ void print_summary(const json& s) {
              s["runs"].get<int>(), s["sensor"].get<std::string>(), s["imu"].get<std::string>());
   fmt::print("  position error RMS (W, m)   {}\n", v3(s["position_error_m"]["rms"]));
   fmt::print("  max |ensemble mean| (m)     {}\n", v3(s["position_error_m"]["max_abs_mean"]));
+  fmt::print("  max ensemble sigma (m)      {}{}\n", v3(s["position_error_m"]["max_sigma"]),
+             s["runs"].get<int>() < 2 ? " (needs 2 runs or more)" : "");
   fmt::print("  attitude RMS (deg)          {}\n", v3(s["attitude_error_deg"]["rms"]));
   if (s["position_error_m"]["rms_steady"][0].is_number()) {
     fmt::print("  from {:.0f} s on: position RMS {} m, attitude RMS {} deg\n",

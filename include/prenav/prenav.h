@@ -130,6 +130,9 @@ prenav_status prenav_create(const char* config_path, const prenav_initial_state*
                             prenav_navigator** out);
 /* The initial state of a dataset's initial_state.yaml (io/dataset.hpp). */
 prenav_status prenav_read_initial_state(const char* path, prenav_initial_state* out);
+/* Free a navigator and everything it holds. prenav_destroy(NULL) is a no-op. Using a
+ * handle after prenav_destroy - any call with it, destroying it twice included - is undefined
+ * behaviour: the handle is not checked (set your pointer to NULL after destroying it). */
 void prenav_destroy(prenav_navigator* nav);
 
 /* PRENAV_OK, PRENAV_IMU_GAP (accepted) or PRENAV_IMU_REFUSED. */
@@ -146,7 +149,9 @@ prenav_status prenav_flush(prenav_navigator* nav);
 prenav_status prenav_get_solution(prenav_navigator* nav, int covariance_now, prenav_solution* out);
 
 /* Decode an image file into an 8-bit gray buffer of the given size (a convenience for
- * replaying datasets; 16-bit images are scaled to 8 bits). */
+ * replaying datasets; 16-bit images are scaled to 8 bits). PRENAV_ERROR_IO when it cannot:
+ * the message names the file and why (its size against width x height, its channels and
+ * bit depth, a corrupt PNG). */
 prenav_status prenav_load_frame(const char* path, uint8_t* pixels, int width, int height,
                                 size_t stride_bytes);
 

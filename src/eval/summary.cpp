@@ -19,6 +19,16 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 json vec3(const double* v) { return json::array({v[0], v[1], v[2]}); }
 
+// A figure that could not be computed is NaN while summarising; in the summary it is null, in
+// memory as in the file (a NaN there is still a number to is_number() and prints as "nan").
+void nan_to_null(json& j) {
+  if (j.is_number_float() && !std::isfinite(j.get<double>())) {
+    j = nullptr;
+  } else if (j.is_structured()) {
+    for (json& e : j) nan_to_null(e);
+  }
+}
+
 double quantile_sorted(const std::vector<double>& v, double q) {
   if (v.empty()) return kNaN;
   const double pos = q * static_cast<double>(v.size() - 1);
@@ -217,12 +227,13 @@ json summarize(const EnsembleInfo& info, std::vector<RunResult> runs, double wal
       const double mean = sum / N;
       double dev = 0;
       for (const RunResult& r : runs) dev += std::pow(r.samples[k].err_p_W_m(a) - mean, 2);
-      const double sd = runs.size() > 1 ? std::sqrt(dev / (N - 1.0)) : 0.0;
+      // One run has no spread to estimate: not computed (null), not 0.
+      const double sd = runs.size() > 1 ? std::sqrt(dev / (N - 1.0)) : kNaN;
       sq_err[a] += sq;
       sq_sigma[a] += sq_s;
       max_abs_mean[a] = std::max(max_abs_mean[a], std::abs(mean));
       max_abs_mean_att[a] = std::max(max_abs_mean_att[a], std::abs(sum_att / N));
-      max_std[a] = std::max(max_std[a], sd);
+      max_std[a] = std::isnan(sd) ? kNaN : std::max(max_std[a], sd);
       rms_err_k[k][a] = std::sqrt(sq / N);
       rms_sigma_k[k][a] = std::sqrt(sq_s / N);
     }
@@ -353,6 +364,7 @@ json summarize(const EnsembleInfo& info, std::vector<RunResult> runs, double wal
                             {"p95", quantile_sorted(latency, 0.95)}};
   j["integrity"] = integrity_block(info, runs);
   j["wall_s"] = wall_s;
+  nan_to_null(j);
   return j;
 }
 

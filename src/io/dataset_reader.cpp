@@ -7,9 +7,14 @@
 
 #include "text.hpp"
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <limits>
+#include <vector>
 
 namespace prenav::io {
 
@@ -447,27 +452,102 @@ Dataset load_dataset(const std::string& dir, const DatasetOptions& options) {
   return d;
 }
 
+namespace {
+
+// CRC-32 (ISO 3309, as PNG chunks use it).
+std::uint32_t crc32(const unsigned char* p, std::size_t n, std::uint32_t crc = 0xFFFFFFFFu) {
+  static const auto table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1u) != 0 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  for (std::size_t i = 0; i < n; ++i) crc = table[(crc ^ p[i]) & 0xFFu] ^ (crc >> 8);
+  return crc;
+}
+
+std::uint32_t be32(const unsigned char* p) {
+  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) |
+         std::uint32_t{p[3]};
+}
+
+// Why a PNG's chunk structure is broken (truncated, a chunk's CRC wrong, no IHDR or IEND), or
+// empty. Checked before OpenCV decodes it: libpng prints its own "libpng error: ..." line on
+// stderr for such a file, ahead of the located message. Not a PNG at all: empty (left to the
+// decoders).
+std::string png_problem(const std::vector<unsigned char>& b) {
+  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  if (b.size() < 8 || !std::equal(kSignature, kSignature + 8, b.begin())) return {};
+  std::size_t at = 8;
+  bool first = true;
+  while (true) {
+    if (b.size() - at < 12) return fmt::format("a truncated PNG (ends inside a chunk at byte {})", at);
+    const std::uint32_t length = be32(&b[at]);
+    const std::string type(reinterpret_cast<const char*>(&b[at + 4]), 4);
+    if (length > b.size() - at - 12) {
+      return fmt::format("a truncated PNG (chunk {} at byte {} runs past the end)", type, at);
+    }
+    if (first && type != "IHDR") return "a corrupt PNG (its first chunk is not IHDR)";
+    first = false;
+    const std::uint32_t crc = crc32(&b[at + 4], length + 4u) ^ 0xFFFFFFFFu;
+    if (crc != be32(&b[at + 8 + length])) {
+      return fmt::format("a corrupt PNG (chunk {} at byte {}: CRC mismatch)", type, at);
+    }
+    at += 12u + length;
+    if (type == "IEND") return {};
+  }
+}
+
+std::string depth_name(int depth) {
+  switch (depth) {
+    case CV_8U: return "8-bit";
+    case CV_8S: return "8-bit signed";
+    case CV_16U: return "16-bit";
+    case CV_16S: return "16-bit signed";
+    case CV_32S: return "32-bit integer";
+    case CV_32F: return "32-bit float";
+    case CV_64F: return "64-bit float";
+    default: return fmt::format("depth code {}", depth);
+  }
+}
+
+}  // namespace
+
 cv::Mat read_image(const ImageRecord& record, const std::string& csv_path, cv::Size expected,
-                   DataIssue* issue) {
+                   DataIssue* issue, const std::string& expected_from) {
   const auto fail = [&](const std::string& kind, const std::string& msg) {
     if (issue != nullptr) *issue = DataIssue{kind, csv_path, record.line, record.path + ": " + msg};
     return cv::Mat();
   };
   if (!fs::is_regular_file(record.path)) return fail("missing_file", "does not exist");
+  // Read here and decoded from memory, after the PNG check above.
+  std::vector<unsigned char> bytes;
+  {
+    std::ifstream f(record.path, std::ios::binary);
+    if (!f.is_open()) return fail("bad_image", "cannot be opened");
+    bytes.assign(std::istreambuf_iterator<char>(f), {});
+  }
+  if (bytes.empty()) return fail("bad_image", "cannot be decoded as an image (an empty file)");
+  if (const std::string why = png_problem(bytes); !why.empty()) {
+    return fail("bad_image", "cannot be decoded: " + why);
+  }
   cv::Mat m;
   try {
-    m = cv::imread(record.path, cv::IMREAD_UNCHANGED);
+    m = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     return fail("bad_image", std::string("cannot be decoded: ") + e.what());
   }
   if (m.empty()) return fail("bad_image", "cannot be decoded as an image");
   if (m.channels() != 1 || (m.depth() != CV_8U && m.depth() != CV_16U)) {
     return fail("bad_image",
-                fmt::format("must be single-channel 8 or 16 bit, got {} channel(s), depth {}",
-                            m.channels(), m.depth()));
+                fmt::format("must be single-channel 8 or 16 bit, got {} channel{} of {}",
+                            m.channels(), m.channels() == 1 ? "" : "s", depth_name(m.depth())));
   }
   if (!expected.empty() && m.size() != expected) {
-    return fail("bad_image", fmt::format("is {}x{}, cam0/sensor.yaml says {}x{}", m.cols, m.rows,
+    return fail("bad_image", fmt::format("is {}x{}, {} {}x{}", m.cols, m.rows, expected_from,
                                          expected.width, expected.height));
   }
   if (m.depth() == CV_16U) {

@@ -203,3 +203,18 @@ TEST(PrenavSimApp, AnEnsembleWithoutOneAppliedUpdateSaysSoAndExitsThree) {
   EXPECT_TRUE(j.value("no_update_applied", false)) << j.dump(2);
   EXPECT_TRUE(j["nis"]["mean"].is_null()) << j["nis"].dump();  // not computed: null, not 0
 }
+
+TEST(PrenavSimApp, AOneRunEnsembleSaysItsSpreadWasNotComputed) {
+  // Issue 21 N9: max_sigma of one run is null in summary.json, and the console says "not
+  // computed" instead of printing 0 or nan.
+  const fs::path out = kWork / "one_run";
+  fs::remove_all(out);
+  const Result r = run(synthetic_scenario() + " --runs 1 --no-plots --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(slurp(out / "summary.json"));
+  EXPECT_EQ(j["position_error_m"]["max_sigma"], nlohmann::json::parse("[null, null, null]"))
+      << j["position_error_m"].dump();
+  EXPECT_NE(r.output.find("max ensemble sigma (m)      not computed"), std::string::npos)
+      << r.output;
+  EXPECT_EQ(r.output.find("nan"), std::string::npos) << r.output;
+}

@@ -117,6 +117,25 @@ TEST(Summarize, StatisticsOfAKnownEnsembleAndOrderIndependence) {
   EXPECT_EQ(summarize(info, {b, a}, 1.0).dump(), j.dump());
 }
 
+TEST(Summarize, AOneRunEnsembleHasNoSpreadNullNotZero) {
+  // Issue 21 N9: the ensemble sigma of one run is not computed: null (in memory too, where a
+  // NaN would still be a number and print as "nan"), never 0.
+  RunResult a;
+  a.samples.resize(2);
+  a.samples[1].t_s = 1.0;
+  a.samples[1].err_p_W_m = geo::Vec3(1.0, 2.0, 3.0);
+  a.samples[1].sigma_p_W_m = geo::Vec3(2.0, 2.0, 2.0);
+  EnsembleInfo info;
+  info.scenario = "one";
+  const auto j = summarize(info, {a}, 1.0);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_TRUE(j["position_error_m"]["max_sigma"][k].is_null()) << j["position_error_m"].dump();
+    EXPECT_TRUE(j["position_error_m"]["rms"][k].is_number());
+  }
+  EXPECT_NE(j.dump().find("\"max_sigma\":[null,null,null]"), std::string::npos) << j.dump();
+  EXPECT_TRUE(j["nis"]["mean"].is_null());  // no update: NaN while summarising, null here
+}
+
 TEST(Summarize, RefusesRunsWithDifferentEpochs) {
   EnsembleInfo info;
   EXPECT_THROW(summarize(info, {random_run(0, 1, 5), random_run(1, 2, 6)}, 0.0),

@@ -157,11 +157,14 @@ InitialState read_initial_state(const std::string& path);
 Dataset load_dataset(const std::string& dir, const DatasetOptions& options = {});
 
 /// Open one image: must exist, decode, be single channel 8 or 16 bit, and have `expected` size
-/// (when not empty). 16-bit images are scaled to the 8-bit range as float (the image update
-/// takes float on the 8-bit scale). Problems -> a DataIssue (kind bad_image or missing_file)
-/// naming cam0/data.csv's line and the image file; returns an empty Mat.
+/// (when not empty; `expected_from` says whose size it is: "is 30x24, <expected_from> 32x24").
+/// 16-bit images are scaled to the 8-bit range as float (the image update takes float on the
+/// 8-bit scale). Problems -> a DataIssue (kind bad_image or missing_file) naming cam0/data.csv's
+/// line and the image file (its message names the image file alone); returns an empty Mat. A
+/// PNG is checked (chunk lengths and CRCs) before it is decoded, so a truncated or corrupt one
+/// gets this message alone, without libpng's own line on stderr.
 cv::Mat read_image(const ImageRecord& record, const std::string& csv_path, cv::Size expected,
-                   DataIssue* issue);
+                   DataIssue* issue, const std::string& expected_from = "cam0/sensor.yaml says");
 
 /// Nanoseconds of a time in seconds (rounded to nearest), and back.
 std::int64_t to_ns(double t_s);
