@@ -484,7 +484,9 @@ std::string png_problem(const std::vector<unsigned char>& b) {
   std::size_t at = 8;
   bool first = true;
   while (true) {
-    if (b.size() - at < 12) return fmt::format("a truncated PNG (ends inside a chunk at byte {})", at);
+    if (b.size() - at < 12) {
+      return fmt::format("a truncated PNG (it ends inside a chunk at byte {})", at);
+    }
     const std::uint32_t length = be32(&b[at]);
     const std::string type(reinterpret_cast<const char*>(&b[at + 4]), 4);
     if (length > b.size() - at - 12) {

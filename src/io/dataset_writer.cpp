@@ -5,8 +5,10 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "text.hpp"
+#include <exception>
 #include <filesystem>
-#include <fstream>
+#include <sstream>
+#include <vector>
 
 namespace prenav::io {
 
@@ -14,15 +16,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::FILE* open_or_throw(const fs::path& p, const char* header) {
-  std::FILE* f = std::fopen(p.string().c_str(), "w");
-  if (f == nullptr) throw std::runtime_error("cannot write " + p.string());
-  if (header != nullptr) std::fputs(header, f);
+std::unique_ptr<AtomicFile> open_csv(const fs::path& p, const char* header) {
+  auto f = std::make_unique<AtomicFile>(p.string());
+  f->write(header);
   return f;
-}
-
-void put(std::FILE* f, const std::string& s, const std::string& what) {
-  if (std::fputs(s.c_str(), f) < 0) throw std::runtime_error("error writing " + what);
 }
 
 std::string vec_text(const double* v, int n) {
@@ -84,11 +81,11 @@ constexpr const char* kTruthHeader =
 
 DatasetWriter::DatasetWriter(const std::string& dir, const ImuSensorInfo& imu,
                              const std::optional<CameraSensorInfo>& camera)
-    : dir_(dir) {
+    : dir_(dir), uncaught_at_start_(std::uncaught_exceptions()) {
   const fs::path root(dir);
   fs::create_directories(root / "imu0");
   {
-    std::ofstream f(root / "imu0/sensor.yaml");
+    std::ostringstream f;
     f << "# prenav simulated IMU (the wing body frame); noise densities Kalibr-style\n"
       << "sensor_type: imu\n"
       << "rate_hz: " << fmt17(imu.rate_hz) << "\n";
@@ -98,16 +95,15 @@ DatasetWriter::DatasetWriter(const std::string& dir, const ImuSensorInfo& imu,
       << "accelerometer_noise_density: " << fmt17(imu.accelerometer_noise_density) << "\n"
       << "accelerometer_random_walk: " << fmt17(imu.accelerometer_random_walk) << "\n"
       << t_bs_text(Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
-    if (!f) throw std::runtime_error("cannot write " + (root / "imu0/sensor.yaml").string());
+    write_file_atomically((root / "imu0/sensor.yaml").string(), f.str());
   }
-  imu_ =
-      open_or_throw(root / kImuCsv,
-                    "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
-                    "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n");
+  imu_ = open_csv(root / kImuCsv,
+                  "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+                  "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n");
   if (camera) {
     fs::create_directories(root / "cam0/data");
     const render::CameraIntrinsics& k = camera->intrinsics;
-    std::ofstream f(root / "cam0/sensor.yaml");
+    std::ostringstream f;
     f << "# prenav simulated camera; T_BS: camera -> wing body\n"
       << "sensor_type: camera\n"
       << "rate_hz: " << fmt17(camera->rate_hz) << "\n"
@@ -123,12 +119,13 @@ DatasetWriter::DatasetWriter(const std::string& dir, const ImuSensorInfo& imu,
       << fmt17(k.distortion_coefficients[1]) << ", " << fmt17(k.distortion_coefficients[2]) << ", "
       << fmt17(k.distortion_coefficients[3]) << "]\n"
       << t_bs_text(camera->mount.C_W_c.transpose(), camera->mount.p_c_W_m);
-    if (!f) throw std::runtime_error("cannot write " + (root / "cam0/sensor.yaml").string());
-    cam_ = open_or_throw(root / kCamCsv, "#timestamp [ns],filename\n");
+    write_file_atomically((root / "cam0/sensor.yaml").string(), f.str());
+    cam_ = open_csv(root / kCamCsv, "#timestamp [ns],filename\n");
   }
 }
 
 DatasetWriter::~DatasetWriter() {
+  if (std::uncaught_exceptions() > uncaught_at_start_) return;  // the CSVs' temporaries go
   try {
     close();
   } catch (...) {
@@ -137,14 +134,19 @@ DatasetWriter::~DatasetWriter() {
 }
 
 void DatasetWriter::close() {
-  bool ok = true;
-  for (std::FILE** f : {&imu_, &cam_, &truth_wing_, &truth_lead_}) {
-    if (*f != nullptr) {
-      ok = std::fclose(*f) == 0 && ok;
-      *f = nullptr;
+  // Every CSV is committed (or its temporary removed) even when one fails; the first failure
+  // is thrown.
+  std::string first_error;
+  for (std::unique_ptr<AtomicFile>* f : {&imu_, &cam_, &truth_wing_, &truth_lead_}) {
+    if (*f == nullptr) continue;
+    try {
+      (*f)->commit();
+    } catch (const std::exception& e) {
+      if (first_error.empty()) first_error = e.what();
     }
+    f->reset();
   }
-  if (!ok) throw std::runtime_error("error closing the dataset files in " + dir_);
+  if (!first_error.empty()) throw std::runtime_error(first_error);
 }
 
 filter::NominalState DatasetWriter::write_initial_state(const filter::NominalState& x,
@@ -152,7 +154,7 @@ filter::NominalState DatasetWriter::write_initial_state(const filter::NominalSta
   if (last_imu_ns_ != INT64_MIN) throw std::logic_error("write_initial_state after write_imu");
   const std::int64_t t_ns = to_ns(x.wing.t_s);
   const fs::path p = fs::path(dir_) / kInitialYaml;
-  std::ofstream f(p);
+  std::ostringstream f;
   f << "# prenav filter initial estimate (wing in ECEF, lead per filter::LeadState)\n"
     << "t_ns: " << t_ns << "\n"
     << "wing:\n"
@@ -169,7 +171,7 @@ filter::NominalState DatasetWriter::write_initial_state(const filter::NominalSta
     const filter::Mat24 Pr = P0->transpose();  // column-major storage -> row-major text
     f << "covariance: " << vec_text(Pr.data(), filter::kStateDim * filter::kStateDim) << "\n";
   }
-  if (!f) throw std::runtime_error("cannot write " + p.string());
+  write_file_atomically(p.string(), f.str());
   have_initial_ = true;
   last_initial_ns_ = t_ns;
   filter::NominalState r = x;
@@ -193,35 +195,39 @@ ins::ImuSample DatasetWriter::write_imu(const ins::ImuSample& sample) {
   std::string line = std::to_string(r.t_ns);
   for (int k = 0; k < 3; ++k) line += "," + fmt17(r.omega_ib_b(k));
   for (int k = 0; k < 3; ++k) line += "," + fmt17(r.f_ib_b(k));
-  put(imu_, line + "\n", kImuCsv);
+  if (imu_ == nullptr) throw std::logic_error("write_imu after close: " + dir_);
+  imu_->write(line + "\n");
   last_imu_ns_ = r.t_ns;
   return imu_sample_of(r, previous);
 }
 
 std::int64_t DatasetWriter::write_image(double t_s, const cv::Mat& frame) {
-  if (cam_ == nullptr) throw std::logic_error("write_image: the dataset has no camera");
+  if (cam_ == nullptr) throw std::logic_error("write_image: no camera, or closed: " + dir_);
   if (frame.channels() != 1 || (frame.depth() != CV_8U && frame.depth() != CV_16U)) {
     throw std::invalid_argument("write_image: frames must be single-channel 8 or 16 bit");
   }
   const std::int64_t t_ns = to_ns(t_s);
   const std::string name = std::to_string(t_ns) + ".png";
   const fs::path p = fs::path(dir_) / "cam0/data" / name;
-  if (!cv::imwrite(p.string(), frame)) throw std::runtime_error("cannot write " + p.string());
-  put(cam_, std::to_string(t_ns) + "," + name + "\n", kCamCsv);
+  std::vector<unsigned char> png;
+  if (!cv::imencode(".png", frame, png)) throw std::runtime_error("cannot encode " + p.string());
+  write_file_atomically(p.string(), std::string(png.begin(), png.end()));
+  cam_->write(std::to_string(t_ns) + "," + name + "\n");
   return t_ns;
 }
 
 void DatasetWriter::write_truth(double t_s, const BodyState& wing, const BodyState& lead) {
+  if (imu_ == nullptr) throw std::logic_error("write_truth after close: " + dir_);
   if (truth_wing_ == nullptr) {
     const fs::path root(dir_);
     fs::create_directories(root / "state_groundtruth_estimate0");
     fs::create_directories(root / "leader_groundtruth0");
-    truth_wing_ = open_or_throw(root / kWingTruthCsv, kTruthHeader);
-    truth_lead_ = open_or_throw(root / kLeadTruthCsv, kTruthHeader);
+    truth_wing_ = open_csv(root / kWingTruthCsv, kTruthHeader);
+    truth_lead_ = open_csv(root / kLeadTruthCsv, kTruthHeader);
   }
   const std::int64_t t_ns = to_ns(t_s);
-  put(truth_wing_, truth_line(t_ns, wing), kWingTruthCsv);
-  put(truth_lead_, truth_line(t_ns, lead), kLeadTruthCsv);
+  truth_wing_->write(truth_line(t_ns, wing));
+  truth_lead_->write(truth_line(t_ns, lead));
 }
 
 void DatasetWriter::write_truth(double t_s, const filter::NominalState& truth,

@@ -22,21 +22,15 @@ std::string tum_line(std::int64_t t_ns, const Eigen::Vector3d& p, const Eigen::M
                      fmt17(q.y()), fmt17(q.z()), fmt17(q.w()));
 }
 
-TumWriter::TumWriter(const std::string& path, const std::string& frames) {
-  f_ = std::fopen(path.c_str(), "w");
-  if (f_ == nullptr) throw std::runtime_error("cannot write " + path);
-  if (!frames.empty()) std::fprintf(f_, "# %s\n", frames.c_str());
-  std::fputs("# timestamp tx ty tz qx qy qz qw\n", f_);
-  std::fflush(f_);
-}
-
-TumWriter::~TumWriter() {
-  if (f_ != nullptr) std::fclose(f_);
+TumWriter::TumWriter(const std::string& path, const std::string& frames) : file_(path) {
+  if (!frames.empty()) file_.write("# " + frames + "\n");
+  file_.write("# timestamp tx ty tz qx qy qz qw\n");
+  file_.flush();
 }
 
 void TumWriter::write(std::int64_t t_ns, const Eigen::Vector3d& p, const Eigen::Matrix3d& C) {
-  std::fputs((tum_line(t_ns, p, C) + "\n").c_str(), f_);
-  std::fflush(f_);
+  file_.write(tum_line(t_ns, p, C) + "\n");
+  file_.flush();
 }
 
 }  // namespace prenav::io

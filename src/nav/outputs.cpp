@@ -210,8 +210,9 @@ std::string csv_line(const MavlinkOdometry& m) {
 
 std::string csv_header(const RosPoseWithCovarianceStamped&) {
   std::string s;
-  for (const char* n : {"stamp_sec", "stamp_nanosec", "frame_id", "position_x", "position_y", "position_z",
-                        "orientation_x", "orientation_y", "orientation_z", "orientation_w"}) {
+  for (const char* n :
+       {"stamp_sec", "stamp_nanosec", "frame_id", "position_x", "position_y", "position_z",
+        "orientation_x", "orientation_y", "orientation_z", "orientation_w"}) {
     add(s, n);
   }
   add_indexed(s, "covariance", 36);

@@ -2,6 +2,7 @@
 // Writing one run as an ASL/EuRoC dataset (the layout: io/dataset.hpp). Numbers "%.17g" and
 // integer-nanosecond times, so a replay of the files rebuilds the very values written.
 #include <prenav/filter/state.hpp>
+#include <prenav/io/atomic_file.hpp>
 #include <prenav/io/dataset.hpp>
 
 #include <Eigen/Core>
@@ -9,13 +10,18 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <memory>
 #include <optional>
 #include <string>
 
 namespace prenav::io {
 
-/// Writes one run as a dataset (see the layout above). Files are flushed by close() or the
-/// destructor; every write checks its stream and throws std::runtime_error on failure.
+/// Writes one run as a dataset (see the layout above). Each file is written to a temporary
+/// beside it (io::AtomicFile) and renamed into place when complete: the YAML files and frames
+/// as they are written, the CSVs by close() or the destructor. Every write is checked; a failure
+/// throws std::runtime_error naming the file (under the dataset folder) and the reason, and
+/// leaves no part-written file under its final name (a file there before stays as it was). A
+/// destructor run while an exception unwinds leaves the CSVs uncommitted (removed).
 class DatasetWriter {
  public:
   /// Creates DIR/imu0 (and DIR/cam0/data when `camera` is given) and their sensor.yaml.
@@ -47,10 +53,8 @@ class DatasetWriter {
 
  private:
   std::string dir_;
-  std::FILE* imu_ = nullptr;
-  std::FILE* cam_ = nullptr;
-  std::FILE* truth_wing_ = nullptr;
-  std::FILE* truth_lead_ = nullptr;
+  std::unique_ptr<AtomicFile> imu_, cam_, truth_wing_, truth_lead_;
+  int uncaught_at_start_ = 0;  // std::uncaught_exceptions() when constructed
   std::int64_t last_imu_ns_ = INT64_MIN;
   bool have_initial_ = false;
   std::int64_t last_initial_ns_ = 0;
