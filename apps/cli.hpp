@@ -6,13 +6,18 @@
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <exception>
+#include <filesystem>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <unistd.h>
 #include <vector>
 
 namespace prenav::apps {
@@ -107,6 +112,30 @@ inline std::optional<int> parse_arguments(CLI::App& app, int argc, char** argv) 
     fmt::print(stderr, "{}: {} (see --help)\n", program, e.what());
     return kBadInput;
   }
+  return std::nullopt;
+}
+
+/// Make an output folder (and its parents) named by `option` and check that a file can be
+/// created in it: empty when it can, else "OPTION: cannot create the folder 'F': why" or
+/// "OPTION: cannot write in the folder 'F': why" (a file in the way, /sys, /proc, a read-only
+/// file system). The apps check their outputs with it before any run: a bad argument.
+inline std::optional<std::string> prepare_output_folder(const char* option,
+                                                        const std::filesystem::path& folder) {
+  std::error_code ec;
+  std::filesystem::create_directories(folder, ec);
+  if (ec || !std::filesystem::is_directory(folder)) {
+    return fmt::format("{}: cannot create the folder '{}': {}", option, folder.string(),
+                       ec ? ec.message() : "a file of that name is in the way");
+  }
+  const std::string probe =
+      (folder / (".prenav_write_test." + std::to_string(::getpid()))).string();
+  std::FILE* f = std::fopen(probe.c_str(), "w");
+  if (f == nullptr) {
+    return fmt::format("{}: cannot write in the folder '{}': {}", option, folder.string(),
+                       std::strerror(errno));
+  }
+  std::fclose(f);
+  std::remove(probe.c_str());
   return std::nullopt;
 }
 

@@ -9,11 +9,17 @@
 // DIR/estimate_realtime_tum.txt and estimate_tum.txt holds them with every delayed measurement
 // applied), DIR/runs/run_0000.csv (the simulator's
 // per-step CSV) and DIR/summary.json; with ground truth also DIR/truth_tum.txt, the simulator's
-// error summary and its plots (scripts/plot_sim.py). Exit status: 0 done, 2 bad arguments, a
-// bad configuration or bad data under the fail policy (the message names file:line; results
-// of the data before it are written), 1 any other failure.
+// error summary and its plots (scripts/plot_sim.py). Every output goes to a temporary and is
+// renamed into place (io::AtomicFile), and none is opened before the --out folder, the config,
+// the dataset and the model have been checked: a failure leaves the previous files whole.
+// Exit status: 0 done, 2 bad arguments (an --out that cannot be made or written: before any
+// work), a bad configuration or bad data under the fail policy (the message names file:line;
+// results of the data before it are written), 1 any other failure, 128 + the signal after
+// SIGINT or SIGTERM (130, 143): the rows computed until then are written, the summary marked
+// "partial": true.
 #include <prenav/eval/run_log.hpp>
 #include <prenav/eval/summary.hpp>
+#include <prenav/io/atomic_file.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/io/dataset.hpp>
 #include <prenav/io/tum.hpp>
@@ -27,8 +33,11 @@
 
 #include "cli.hpp"
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
@@ -69,29 +78,43 @@ double quantile(std::vector<double> v, double q) {
 
 json number_or_null(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
 
-// A stream file written line by line and flushed (a replay that stops keeps what it wrote).
+// A stream file written line by line and flushed into its temporary (io::AtomicFile), put in
+// place by commit(): a replay that stops commits what it wrote; a failed write leaves the old
+// file.
 class LineFile {
  public:
-  LineFile(const std::string& path, const char* option, const std::string& header)
-      : path_(path), f_(std::fopen(path.c_str(), "w")) {
-    if (f_ == nullptr) throw BadArgument(std::string(option) + ": cannot write " + path);
+  LineFile(const std::string& path, const char* option, const std::string& header) {
+    try {
+      f_ = std::make_unique<prenav::io::AtomicFile>(path);
+    } catch (const std::exception& e) {
+      throw BadArgument(std::string(option) + ": " + e.what());
+    }
     line(header);
   }
-  ~LineFile() {
-    if (f_ != nullptr) std::fclose(f_);
-  }
-  LineFile(const LineFile&) = delete;
-  LineFile& operator=(const LineFile&) = delete;
   void line(const std::string& s) {
-    if (std::fputs(s.c_str(), f_) < 0 || std::fputc('\n', f_) < 0 || std::fflush(f_) != 0) {
-      throw std::runtime_error("error writing " + path_);
-    }
+    f_->write(s + "\n");
+    f_->flush();
   }
+  void commit() { f_->commit(); }
 
  private:
-  std::string path_;
-  std::FILE* f_;
+  std::unique_ptr<prenav::io::AtomicFile> f_;
 };
+
+// Set by SIGINT / SIGTERM (a lock-free atomic is async-signal-safe): the replay stops before
+// its next IMU sample and writes what it computed, as prenav_sim does.
+std::atomic<bool> g_interrupted{false};
+volatile std::sig_atomic_t g_signal = 0;
+static_assert(std::atomic<bool>::is_always_lock_free);
+
+extern "C" void on_signal(int signo) {
+  g_signal = signo;
+  g_interrupted.store(true);
+}
+
+const char* signal_name() {
+  return g_signal == SIGINT ? "SIGINT" : (g_signal == SIGTERM ? "SIGTERM" : "signal");
+}
 
 // Everything the replay knows, written whether it finished or stopped at bad data.
 // How many images ended in each status (rows without an image, "none", are left out).
@@ -106,6 +129,7 @@ std::map<std::string, int> status_counts(const prenav::replay::ReplayResult& r) 
 void write_results(const fs::path& out, const prenav::replay::ReplayConfig& config,
                    const prenav::io::Dataset& data, const prenav::replay::ReplayResult& r,
                    double wall_s, bool realtime, const std::string& stopped) {
+  // Every file here is written to a temporary and renamed (io::AtomicFile).
   prenav::eval::write_run_csv((out / "runs" / prenav::eval::run_file_name(0)).string(), config.name,
                               r.run);
   if (realtime) {
@@ -115,6 +139,7 @@ void write_results(const fs::path& out, const prenav::replay::ReplayConfig& conf
     for (std::size_t k = 0; k < r.estimates.size(); ++k) {
       tum.write(r.row_t_ns[k], r.estimates[k].p_LW_W_m, r.estimates[k].C_L_W);
     }
+    tum.commit();
   }
   json j;
   prenav::eval::RunResult with_truth;
@@ -159,6 +184,10 @@ void write_results(const fs::path& out, const prenav::replay::ReplayConfig& conf
                    {"p95", number_or_null(quantile(r.latency_ms, 0.95))},
                    {"max", number_or_null(quantile(r.latency_ms, 1.0))}}},
                  {"stopped_at", stopped.empty() ? json(nullptr) : json(stopped)}};
+  if (r.interrupted) {
+    j["partial"] = true;
+    j["interrupted_by"] = signal_name();
+  }
   prenav::eval::write_json((out / "summary.json").string(), j);
 }
 
@@ -232,6 +261,12 @@ int main(int argc, char** argv) {
     fmt::print(stderr, "prenav_replay: skipped: {}\n", i.text());
   }
 
+  // The output folder before any work: one that cannot be made or written is a bad argument.
+  if (const auto why = prenav::apps::prepare_output_folder("--out", fs::path(out) / "runs")) {
+    fmt::print(stderr, "prenav_replay: {}\n", *why);
+    return kBadInput;
+  }
+
   // The direct search draws one small tile per iteration: fastest rasterised in the calling
   // thread (render::set_software_raster_threads; the user's LP_NUM_THREADS wins).
   if (config.navigator.has_image &&
@@ -243,49 +278,63 @@ int main(int argc, char** argv) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   };
   std::unique_ptr<prenav::replay::ReplayEngine> engine;
+  // The streams, each in a temporary until committed: a failure before any result (a model
+  // that cannot load, a stream path that cannot be written) leaves the previous files whole.
+  std::unique_ptr<prenav::io::TumWriter> tum;
+  std::unique_ptr<LineFile> mavlink, ros;
+  const auto commit_streams = [&] {
+    if (tum) tum->commit();
+    if (mavlink) mavlink->commit();
+    if (ros) ros->commit();
+  };
   try {
-    fs::create_directories(fs::path(out) / "runs");
-    prenav::io::TumWriter tum(
-        (fs::path(out) / (realtime ? "estimate_realtime_tum.txt" : "estimate_tum.txt")).string(),
-        kTumFrames);
-    std::unique_ptr<prenav::io::TumWriter> truth_tum;
-    if (data.has_truth()) {
-      truth_tum = std::make_unique<prenav::io::TumWriter>(
-          (fs::path(out) / "truth_tum.txt").string(), kTumFrames);
-      for (const prenav::io::TruthRecord& t : data.truth) {
-        const prenav::filter::RelativeNavSolution s = prenav::replay::truth_solution(t);
-        truth_tum->write(t.t_ns, s.p_LW_W_m, s.C_L_W);
-      }
-    }
-    fmt::print("prenav_replay: {} ({} IMU samples, {} images{}){} -> {}\n", dataset_dir,
-               data.imu_records.size(), data.images.size(),
-               data.has_truth() ? ", ground truth" : "", realtime ? " in real time" : "", out);
+    // What can fail early first (the model and its sidecar: the engine loads them), then the
+    // outputs.
     engine = std::make_unique<prenav::replay::ReplayEngine>(config, data);
-    const prenav::nav::OdometrySubject subject =
-        subject_name == "receiver" ? prenav::nav::OdometrySubject::kReceiverFromTanker
-                                   : prenav::nav::OdometrySubject::kTankerFromReceiver;
-    std::unique_ptr<LineFile> mavlink, ros;
     if (!mavlink_path.empty()) {
       mavlink = std::make_unique<LineFile>(mavlink_path, "--mavlink-odometry",
                                            prenav::nav::csv_header(prenav::nav::MavlinkOdometry{}));
     }
     if (!ros_path.empty()) {
       ros = std::make_unique<LineFile>(
-          ros_path, "--ros-pose", prenav::nav::csv_header(prenav::nav::RosPoseWithCovarianceStamped{}));
+          ros_path, "--ros-pose",
+          prenav::nav::csv_header(prenav::nav::RosPoseWithCovarianceStamped{}));
     }
+    tum = std::make_unique<prenav::io::TumWriter>(
+        (fs::path(out) / (realtime ? "estimate_realtime_tum.txt" : "estimate_tum.txt")).string(),
+        kTumFrames);
+    if (data.has_truth()) {
+      prenav::io::TumWriter truth_tum((fs::path(out) / "truth_tum.txt").string(), kTumFrames);
+      for (const prenav::io::TruthRecord& t : data.truth) {
+        const prenav::filter::RelativeNavSolution s = prenav::replay::truth_solution(t);
+        truth_tum.write(t.t_ns, s.p_LW_W_m, s.C_L_W);
+      }
+      truth_tum.commit();
+    }
+    fmt::print("prenav_replay: {} ({} IMU samples, {} images{}){} -> {}\n", dataset_dir,
+               data.imu_records.size(), data.images.size(),
+               data.has_truth() ? ", ground truth" : "", realtime ? " in real time" : "", out);
+    std::fflush(stdout);
+    const prenav::nav::OdometrySubject subject =
+        subject_name == "receiver" ? prenav::nav::OdometrySubject::kReceiverFromTanker
+                                   : prenav::nav::OdometrySubject::kTankerFromReceiver;
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
     const prenav::replay::ReplayResult r = engine->run(
         [&](const prenav::eval::RunSample&, std::int64_t t_ns, const prenav::nav::Solution& est) {
-          tum.write(t_ns, est.relative.p_LW_W_m, est.relative.C_L_W);
+          tum->write(t_ns, est.relative.p_LW_W_m, est.relative.C_L_W);
           if (mavlink) {
             mavlink->line(prenav::nav::csv_line(
                 prenav::nav::to_mavlink_odometry(est, subject, prenav::nav::ParentAxes::kBodyFrd,
                                                  engine->config().navigator.vision_timeout_s)));
           }
           if (ros) ros->line(prenav::nav::csv_line(prenav::nav::to_ros_pose(est, subject)));
-        });
+        },
+        &g_interrupted);
     for (std::size_t k = data.skipped.size(); k < r.skipped.size(); ++k) {
       fmt::print(stderr, "prenav_replay: skipped: {}\n", r.skipped[k].text());
     }
+    commit_streams();
     write_results(out, engine->config(), data, r, wall(), realtime, "");
     fmt::print("prenav_replay: {} rows, {} of {} images applied, {} bad records skipped\n",
                r.run.samples.size(), r.updates_applied, r.images, r.skipped.size());
@@ -294,10 +343,19 @@ int main(int argc, char** argv) {
       outcomes += fmt::format("{}{} {}", outcomes.empty() ? "" : ", ", st, n);
     }
     if (!outcomes.empty()) fmt::print("prenav_replay: image outcomes: {}\n", outcomes);
+    if (r.interrupted || g_interrupted.load()) {
+      fmt::print(stderr,
+                 "prenav_replay: interrupted ({}){}: the {} rows computed, their estimates and a "
+                 "summary are in {}\n",
+                 signal_name(), r.interrupted ? " before the dataset's end" : "",
+                 r.run.samples.size(), out);
+      return 128 + (g_signal != 0 ? static_cast<int>(g_signal) : SIGINT);
+    }
   } catch (const prenav::io::DatasetError& e) {
     fmt::print(stderr, "prenav_replay: {}\n", e.what());
-    if (engine) {
+    if (engine && tum) {
       try {
+        commit_streams();
         write_results(out, engine->config(), data, engine->partial(), wall(), realtime, e.what());
         fmt::print(stderr, "prenav_replay: the results before it are in {}\n", out);
       } catch (const std::exception& w) {

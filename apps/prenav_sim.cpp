@@ -285,11 +285,8 @@ int main(int argc, char** argv) {
        {std::pair<const char*, fs::path>{"--out", fs::path(out) / "runs"},
         {"--write-dataset", fs::path(dataset_dir)}}) {
     if (folder.empty()) continue;
-    std::error_code ec;
-    fs::create_directories(folder, ec);
-    if (ec || !fs::is_directory(folder)) {
-      fmt::print(stderr, "prenav_sim: {}: cannot create the folder '{}': {}\n", option,
-                 folder.string(), ec ? ec.message() : "a file of that name is in the way");
+    if (const auto why = prenav::apps::prepare_output_folder(option, folder)) {
+      fmt::print(stderr, "prenav_sim: {}\n", *why);
       return kBadInput;
     }
   }

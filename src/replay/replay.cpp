@@ -95,7 +95,7 @@ ReplayEngine::ReplayEngine(ReplayConfig config, const io::Dataset& data,
   }
 }
 
-ReplayResult ReplayEngine::run(const RowCallback& on_row) {
+ReplayResult ReplayEngine::run(const RowCallback& on_row, const std::atomic<bool>* stop) {
   const io::Dataset& d = data_;
   const ReplayConfig& c = config_;
   result_ = ReplayResult{};
@@ -252,6 +252,10 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
   const Clock::time_point wall0 = Clock::now();
   for (const io::ImuRecord& r : d.imu_records) {
     if (r.t_ns <= t0_ns) continue;  // before the initial state (a truth-started replay)
+    if (stop != nullptr && stop->load()) {
+      out.interrupted = true;
+      break;
+    }
     if (c.realtime) {
       const auto due =
           wall0 + std::chrono::duration_cast<Clock::duration>(
@@ -269,7 +273,7 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row) {
     out.updates_applied += s.status == nav::FrameOutcome::kAccepted;
   }
   // Images after the last IMU sample cannot be applied at their time.
-  if (d.stop_at) throw io::DatasetError(*d.stop_at);
+  if (d.stop_at && !out.interrupted) throw io::DatasetError(*d.stop_at);
   return out;
 }
 

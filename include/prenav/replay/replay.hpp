@@ -29,6 +29,7 @@
 #include <prenav/io/dataset.hpp>
 #include <prenav/nav/navigator.hpp>
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -78,6 +79,7 @@ struct ReplayResult {
   std::vector<double> latency_ms;      // image-to-estimate, per image measured
   int images = 0;                      // image epochs
   int updates_applied = 0;
+  bool interrupted = false;  // stopped by run()'s `stop` before the dataset's end
 };
 
 /// A logged row, its timestamp and the navigator's solution it came from.
@@ -90,8 +92,10 @@ class ReplayEngine {
 
   /// Replay the whole dataset. `on_row` sees each row as it is logged (with its time and the
   /// estimate it came from). Under the fail policy a bad record throws io::DatasetError after
-  /// everything before it was replayed (partial() then holds those rows).
-  ReplayResult run(const RowCallback& on_row = {});
+  /// everything before it was replayed (partial() then holds those rows). `stop` (set from a
+  /// signal handler, say) is checked before each IMU sample: once set, the frames in flight
+  /// are applied and the rows so far returned, `interrupted` set.
+  ReplayResult run(const RowCallback& on_row = {}, const std::atomic<bool>* stop = nullptr);
   const ReplayResult& partial() const { return result_; }
   const ReplayConfig& config() const { return config_; }
 
