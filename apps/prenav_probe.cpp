@@ -5,7 +5,9 @@
 // against the truth pose per axis, R's sigmas, the residual, the occlusion check. The
 // summary gives the error statistics and e^T R^-1 e (expected 6 for an honest R) with and
 // without the consider parameters' share B P_cc B^T (the scenario's filter.consider): how
-// good the search is apart from the filter.
+// good the search is apart from the filter. A frame that cannot be used (missing, undecodable,
+// the wrong size or format) is named with its cam0/data.csv line on stderr, counted in the
+// totals, and the rest are probed; the exit status is then 2 (bad input), else 0.
 #include <prenav/filter/config.hpp>
 #include <prenav/filter/state.hpp>
 #include <prenav/geo/units.hpp>
@@ -107,13 +109,16 @@ int main(int argc, char** argv) {
   }
   Vec6 sq = Vec6::Zero(), sum = Vec6::Zero();
   double nees_r = 0.0, nees_c = 0.0;
-  int ok = 0, tried = 0;
+  int ok = 0, tried = 0, unusable = 0, no_truth = 0;
   std::vector<double> lat, ren;
   std::vector<int> iters;
   for (int k = first; k < static_cast<int>(data->images.size()) && k < first + count; ++k) {
     const io::ImageRecord& im = data->images[static_cast<std::size_t>(k)];
     const io::TruthRecord* tr = truth_at(*data, im.t_ns);
-    if (tr == nullptr) continue;
+    if (tr == nullptr) {
+      ++no_truth;  // nothing to compare with: counted, not probed
+      continue;
+    }
     const filter::NominalState x = filter::nominal_from(tr->wing.nav, tr->lead.nav);
     const geo::RelativePose truth = filter::relative_pose(x.wing, x.lead, mount);
     Vec6 d;
@@ -121,8 +126,14 @@ int main(int argc, char** argv) {
     const Vec6 dx = Lp.matrixL() * d;
     const geo::RelativePose start = truth.boxplus(offset * dx);
     io::DataIssue issue;
-    const cv::Mat frame = io::read_image(im, "cam0/data.csv", updater.frame_size(), &issue);
-    if (frame.empty()) continue;
+    const cv::Mat frame =
+        io::read_image(im, data->root + "/cam0/data.csv", updater.frame_size(), &issue);
+    if (frame.empty()) {
+      // Bad input: said where it is, counted in the totals, and the exit status says so.
+      fmt::print(stderr, "prenav_probe: {}\n", issue.text());
+      ++unusable;
+      continue;
+    }
     ++tried;
     const update::UpdateResult r =
         updater.update(start, P, undistort.apply(frame), io::to_s(im.t_ns));
@@ -166,11 +177,20 @@ int main(int argc, char** argv) {
   const Vec6 mean = ok > 0 ? Vec6(sum / ok) : Vec6::Constant(NAN);
   fmt::print("accepted {} / {}; latency median {:.1f} ms (renderer {:.1f} ms), {:.0f} iterations\n",
              ok, tried, med, median(ren), median(it_d));
+  if (unusable > 0 || no_truth > 0) {
+    fmt::print("frames: {} probed, {} unusable (bad input, named above), {} without ground truth "
+               "within 5 ms\n",
+               tried, unusable, no_truth);
+  }
   fmt::print("error RMS   x y z {:.4f} {:.4f} {:.4f} m, r p y {:.4f} {:.4f} {:.4f} deg\n", rms(0),
              rms(1), rms(2), rms(3) * kRadToDeg, rms(4) * kRadToDeg, rms(5) * kRadToDeg);
   fmt::print("error mean  x y z {:.4f} {:.4f} {:.4f} m, r p y {:.4f} {:.4f} {:.4f} deg\n", mean(0),
              mean(1), mean(2), mean(3) * kRadToDeg, mean(4) * kRadToDeg, mean(5) * kRadToDeg);
   fmt::print("mean e^T R^-1 e {:.2f}; with B P_cc B^T {:.2f} (chi2(6): 6)\n",
              ok > 0 ? nees_r / ok : NAN, ok > 0 ? nees_c / ok : NAN);
+  if (unusable > 0) {
+    fmt::print(stderr, "prenav_probe: {} frame(s) could not be used (bad input)\n", unusable);
+    return apps::kBadInput;
+  }
   return 0;
 }

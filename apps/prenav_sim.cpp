@@ -7,6 +7,7 @@
 // --write-dataset DIR runs one run (the first selected: run 0, or the shard's first) recorded
 // as an ASL/EuRoC dataset in DIR (io/dataset.hpp: IMU, the frames the image update saw, truth,
 // initial state); `prenav_replay DIR --config CONFIG.yaml` reproduces that run's estimates.
+// With it --runs N > 1 is refused (exit 2): a dataset is one run.
 //
 // Per run DIR/runs/run_NNNN.csv (written as soon as the run finishes), then DIR/summary.json
 // and the plots DIR/plots/*.png (scripts/plot_sim.py, matplotlib). Exit status: 0 done,
@@ -240,6 +241,14 @@ int main(int argc, char** argv) {
   });
   if (!read) return kBadInput;
   prenav::sim::Scenario scenario = std::move(*read);
+  // A dataset is one run (README): --runs N > 1 with it would silently make one dataset of N.
+  if (!dataset_dir.empty() && runs && *runs > 1) {
+    fmt::print(stderr,
+               "prenav_sim: --write-dataset records one run, --runs {} asks for {} (use --runs 1, "
+               "or leave --runs out: the first run, or the --shard's first, is recorded)\n",
+               *runs, *runs);
+    return kBadInput;
+  }
   if (runs) scenario.runs = *runs;
   if (seed) scenario.seed = static_cast<std::uint64_t>(*seed);
 
@@ -292,10 +301,17 @@ int main(int argc, char** argv) {
   }
   std::atomic<int> finished{0};
   try {
-    fmt::print("prenav_sim: {} ({}), {} of {} runs, seed {}, {} thread(s) -> {}\n", scenario.name,
-               config, indices.size(), scenario.runs, scenario.seed, threads, out);
+    if (dataset_dir.empty()) {
+      fmt::print("prenav_sim: {} ({}), {} of {} runs, seed {}, {} thread(s) -> {}\n",
+                 scenario.name, config, indices.size(), scenario.runs, scenario.seed, threads, out);
+    } else {
+      fmt::print("prenav_sim: {} ({}), run {} (of the scenario's {}) recorded as a dataset in {}, "
+                 "seed {} -> {}\n",
+                 scenario.name, config, indices.front(), scenario.runs, dataset_dir, scenario.seed,
+                 out);
+    }
     const prenav::sim::MonteCarlo mc(scenario);
-    prenav::sim::ProgressBar bar(static_cast<int>(indices.size()));
+    prenav::sim::ProgressBar bar(dataset_dir.empty() ? static_cast<int>(indices.size()) : 1);
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     const auto write_csv = [&](const prenav::eval::RunResult& r) {

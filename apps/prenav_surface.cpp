@@ -259,7 +259,13 @@ int main(int argc, char** argv) {
     }
     if (!model_arg.empty()) {
       model_path = model_arg;
-      prenav::sim::take_model_boom(formation, prenav::render::read_model_formation(model_path));
+      // Its boom places the camera: a sidecar without one is refused, not given another's.
+      const prenav::render::ModelFormation f = prenav::render::read_model_formation(model_path);
+      if (const std::string missing = f.missing(); !missing.empty()) {
+        throw UsageError("--model: " + model_path + " lacks " + missing +
+                         " (its boom places the camera at pre-contact)");
+      }
+      prenav::sim::take_model_boom(formation, f);
     } else if (scenario_path.empty()) {
       formation = prenav::dynamics::FormationGeometry{};
     }

@@ -1,6 +1,7 @@
 #include <prenav/geo/rotation.hpp>
 #include <prenav/io/config.hpp>
 #include <prenav/io/dataset.hpp>
+#include <prenav/render/batch_renderer.hpp>
 
 #include <fmt/core.h>
 #include <opencv2/imgcodecs.hpp>
@@ -196,6 +197,11 @@ CameraSensorInfo read_camera_sensor(const std::string& path) {
   if (!(res(0) >= 1 && res(1) >= 1) || res(0) != std::floor(res(0)) ||
       res(1) != std::floor(res(1))) {
     n.fail("resolution", "must be two positive integers [width, height]");
+  }
+  if (res(0) > render::kMaxImageSidePx || res(1) > render::kMaxImageSidePx) {
+    n.fail("resolution", fmt::format("each side at most {} px (the renderer's largest texture "
+                                     "side), got [{}, {}]",
+                                     render::kMaxImageSidePx, res(0), res(1)));
   }
   if (!(k(0) > 0.0 && k(1) > 0.0) || !k.allFinite()) {
     n.fail("intrinsics", "[fx, fy, cx, cy] with positive focal lengths");

@@ -32,7 +32,25 @@ RendererConfig RendererConfig::from_config(const io::ConfigNode& node) {
   c.cull_back_faces = node.get_bool_or("cull_back_faces", c.cull_back_faces);
   c.tiles_per_draw = node.get_int_or("tiles_per_draw", c.tiles_per_draw);
   if (c.tiles_per_draw < 0) node.fail("tiles_per_draw", "must be >= 0 (0: one draw)");
-  if (c.max_tiles < 1) node.fail("max_tiles", "must be >= 1");
+  if (c.max_tiles < 1 || c.max_tiles > kMaxTiles) {
+    node.fail("max_tiles", fmt::format("must be 1..{} (poses per render: the renderer's uniform "
+                                       "block), got {}",
+                                       kMaxTiles, c.max_tiles));
+  }
+  if (c.downscale > std::min(c.camera.width, c.camera.height)) {
+    node.fail("downscale", fmt::format("must be at most the camera's {}x{} px (a tile of at least "
+                                       "1 px), got {}",
+                                       c.camera.width, c.camera.height, c.downscale));
+  }
+  const CameraIntrinsics tile = c.tile_camera();
+  const long long atlas_px = static_cast<long long>(c.max_tiles) * tile.width * tile.height;
+  if (atlas_px > kMaxAtlasPixels) {
+    node.fail("max_tiles",
+              fmt::format("{} tiles of {}x{} px make an atlas of {} px, more than the renderer's "
+                          "{} (its largest texture); fewer tiles, a larger downscale or a smaller "
+                          "camera",
+                          c.max_tiles, tile.width, tile.height, atlas_px, kMaxAtlasPixels));
+  }
   c.grazing_darkening = node.get_in_range_or("grazing_darkening", 0.0, 1.0, c.grazing_darkening);
   node.finish();
   return c;

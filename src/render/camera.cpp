@@ -1,8 +1,10 @@
 #include <prenav/io/config.hpp>
+#include <prenav/render/batch_renderer.hpp>
 #include <prenav/render/camera.hpp>
 
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace prenav::render {
 
@@ -14,8 +16,15 @@ CameraIntrinsics CameraIntrinsics::from_config(const io::ConfigNode& node) {
   c.cy = node.get_double("cy_px");
   c.width = node.get_int("width_px");
   c.height = node.get_int("height_px");
-  if (c.width <= 0) node.fail("width_px", "must be > 0, got " + std::to_string(c.width));
-  if (c.height <= 0) node.fail("height_px", "must be > 0, got " + std::to_string(c.height));
+  // The renderer draws the camera's image whole (at downscale 1): at most a texture's side.
+  for (const auto& [key, v] : {std::pair<const char*, int>{"width_px", c.width},
+                               {"height_px", c.height}}) {
+    if (v <= 0) node.fail(key, "must be > 0, got " + std::to_string(v));
+    if (v > kMaxImageSidePx) {
+      node.fail(key, "must be at most " + std::to_string(kMaxImageSidePx) +
+                         " (the renderer's largest texture side), got " + std::to_string(v));
+    }
+  }
   if (node.has("distortion_model")) {
     const std::string name = node.get_string("distortion_model");
     const std::optional<DistortionModel> m = distortion_model_of(name);

@@ -182,9 +182,19 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     c.noise_sigma = img.get_in_range_or("noise_sigma", 0.0, 128.0, c.noise_sigma);
     c.blur_sigma_px = img.get_in_range_or("blur_sigma_px", 0.0, 50.0, c.blur_sigma_px);
     // The formation's boom is the tanker's: its model's sidecar data where the scenario gives
-    // none (the KC-135 defaults of dynamics::FormationGeometry where neither does).
+    // none. A model without them (another aircraft, a partial sidecar) is refused: the
+    // KC-135 defaults of dynamics::FormationGeometry would place the receiver by another
+    // tanker's boom, silently.
     if (!s.formation.boom_given) {
-      take_model_boom(s.formation.geometry, render::read_model_formation(c.model_path));
+      const render::ModelFormation f = render::read_model_formation(c.model_path);
+      if (const std::string missing = f.missing(); !missing.empty()) {
+        img.fail("model", "the formation's boom comes from the tanker model (formation.geometry "
+                          "gives none), but its sidecar " +
+                              c.model_path + " lacks " + missing +
+                              ": give the boom there or in formation.geometry (boom_pivot_L_m, "
+                              "boom_length_m, boom_elevation_deg)");
+      }
+      take_model_boom(s.formation.geometry, f);
     }
     if (img.has("truth")) {
       c.truth = read_truth_config(img.child("truth"), dir.string());

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <tuple>
+#include <vector>
 
 namespace {
 
@@ -175,7 +177,8 @@ TEST(PrenavSimApp, ABrokenModelExitsTwoNamingTheSidecarsModelKey) {
   fs::create_directories(kWork);
   std::ofstream(kWork / "nan.obj") << "v nan nan nan\nv nan nan nan\nv nan nan nan\nf 1 2 3\n";
   std::ofstream(kWork / "nan.yaml")
-      << "model: nan.obj\nmetres_per_unit: 1\naxes_L: \"x y z\"\norigin_file: [0, 0, 0]\n";
+      << "model: nan.obj\nmetres_per_unit: 1\naxes_L: \"x y z\"\norigin_file: [0, 0, 0]\n"
+      << "boom_pivot_L_m: [-30, 0, 1.8]\nboom_length_m: 12\nboom_elevation_deg: 30\n";
   const std::string path = synthetic_scenario("type: synthetic", "type: image");
   std::string t = slurp(path);
   replace_once(t, std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml",
@@ -217,4 +220,86 @@ TEST(PrenavSimApp, AOneRunEnsembleSaysItsSpreadWasNotComputed) {
   EXPECT_NE(r.output.find("max ensemble sigma (m)      not computed"), std::string::npos)
       << r.output;
   EXPECT_EQ(r.output.find("nan"), std::string::npos) << r.output;
+}
+
+TEST(PrenavSimApp, RendererSizesItCannotDrawAreRefusedBeforeAnyRun) {
+  // Issue 21 N11: these passed validation and failed at run time (exit 1, no file:line).
+  for (const auto& [from, to, key] :
+       {std::tuple<std::string, std::string, std::string>{
+            "width_px: 320", "width_px: 1000000", "sensor.image.renderer.camera.width_px"},
+        {"max_tiles: 16", "max_tiles: 10000", "sensor.image.renderer.max_tiles"}}) {
+    const std::string path = synthetic_scenario(from, to);
+    const Result r = run(path + " --no-plots --out " + (kWork / "too_big").string());
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_NE(r.output.find(path + ":"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(": " + key + ": must be"), std::string::npos) << r.output;
+  }
+}
+
+TEST(PrenavSimApp, WriteDatasetWithMoreThanOneRunIsRefused) {
+  // Issue 21 N16: "--runs 2" printed "2 of 2 runs" and made one dataset. A dataset is one run.
+  const fs::path data = kWork / "two_run_dataset";
+  fs::remove_all(data);
+  const Result r = run(synthetic_scenario() + " --no-plots --runs 2 --write-dataset " +
+                       data.string() + " --out " + (kWork / "two_run_out").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("prenav_sim: --write-dataset records one run, --runs 2 asks for 2"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(data / "imu0")) << "refused before any run";
+  // Without --runs the first of the scenario's 3 runs is recorded, and said so.
+  const Result one = run(synthetic_scenario() + " --no-plots --write-dataset " + data.string() +
+                         " --out " + (kWork / "two_run_out").string());
+  ASSERT_EQ(one.status, 0) << one.output;
+  EXPECT_NE(one.output.find("run 0 (of the scenario's 3) recorded as a dataset"),
+            std::string::npos)
+      << one.output;
+  EXPECT_EQ(one.output.find("3 of 3 runs"), std::string::npos) << one.output;
+  EXPECT_TRUE(fs::exists(data / "imu0" / "data.csv"));
+}
+
+namespace {
+
+// Every file under `dir` whose name holds ".tmp." (an io::AtomicFile temporary).
+std::vector<std::string> temporaries(const fs::path& dir) {
+  std::vector<std::string> found;
+  std::error_code ec;
+  for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    if (it->path().filename().string().find(".tmp.") != std::string::npos) {
+      found.push_back(it->path().string());
+    }
+  }
+  return found;
+}
+
+}  // namespace
+
+TEST(PrenavSimApp, ADatasetWriteThatFailsNamesTheFileAndLeavesTheGoodDatasetWhole) {
+  // Issue 21 N3: a disk that fills up while --write-dataset writes. A good dataset first.
+  const fs::path data = kWork / "full_disk";
+  fs::remove_all(data);
+  const std::string args = synthetic_scenario("duration_s: 3", "duration_s: 10") +
+                           " --no-plots --write-dataset " + data.string() + " --out " +
+                           (kWork / "full_disk_out").string();
+  ASSERT_EQ(run(args).status, 0);
+  const std::string good_imu = slurp(data / "imu0" / "data.csv");
+  ASSERT_GT(good_imu.size(), 128u * 1024u) << "the limit below must cut it";
+  // The same again with every file limited to 32-64 KiB (ulimit -f counts 512 B blocks in
+  // dash, 1 KiB in bash): the write that passes it fails with EFBIG, as on a full disk.
+  const fs::path log = kWork / "full_disk.txt";
+  const std::string cmd = "ulimit -f 64; trap '' XFSZ; exec " +
+                          (fs::path(PRENAV_BINARY_DIR) / "apps" / "prenav_sim").string() + " " +
+                          args + " > " + log.string() + " 2>&1";
+  const int raw = std::system(cmd.c_str());
+  const std::string output = slurp(log);
+  ASSERT_TRUE(WIFEXITED(raw)) << output;
+  EXPECT_EQ(WEXITSTATUS(raw), 1) << output;  // a failure while running, not bad input
+  // One message naming the file in the dataset folder and the reason.
+  EXPECT_NE(output.find("prenav_sim: error writing " + (data / "imu0" / "data.csv").string() +
+                        ": File too large"),
+            std::string::npos)
+      << output;
+  // Nothing half-written under a final name, and the previous dataset whole.
+  EXPECT_EQ(slurp(data / "imu0" / "data.csv"), good_imu);
+  EXPECT_EQ(temporaries(data), std::vector<std::string>{});
 }

@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <sys/wait.h>
@@ -50,8 +51,9 @@ io::BodyState body(const dynamics::BodyTruth& b) {
   return s;
 }
 
-// 2 s of ideal IMU at 100 Hz behind the tanker, truth at t0 and every 0.5 s, no camera.
-fs::path dataset(const std::string& name) {
+// 2 s of ideal IMU at 100 Hz behind the tanker, truth at t0 and every 0.5 s, no camera (with
+// `camera`: the scenario's camera, and no frame).
+fs::path dataset(const std::string& name, bool camera = false) {
   const fs::path dir = kWork / name;
   fs::remove_all(dir);
   const sim::Scenario s =
@@ -60,7 +62,8 @@ fs::path dataset(const std::string& name) {
   const dynamics::Formation wing(lead, s.formation.geometry, s.formation.schedule);
   io::ImuSensorInfo imu;
   imu.rate_hz = 100.0;
-  io::DatasetWriter w(dir.string(), imu, std::nullopt);
+  io::DatasetWriter w(dir.string(), imu,
+                      camera ? sim::camera_sensor_info(s) : std::optional<io::CameraSensorInfo>());
   const double t0 = s.trajectory.t0_s;
   filter::NominalState x0 = filter::nominal_from(wing.at(t0).nav_state(), lead->at(t0).nav_state());
   x0.lead.t_s = t0;
@@ -295,6 +298,81 @@ TEST(PrenavReplayApp, SimWriteDatasetThenReplayReproducesTheSimulatedRun) {
   const nlohmann::json j = summary(rep_out);
   EXPECT_EQ(j["replay"]["update_status"]["ok"].get<int>(), 3) << j["replay"].dump(1);
   EXPECT_NE(r.output.find("image outcomes: ok 3"), std::string::npos) << r.output;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), {}};
+}
+
+// Every file under `dir` whose name holds ".tmp." (an io::AtomicFile temporary).
+std::vector<std::string> temporaries(const fs::path& dir) {
+  std::vector<std::string> found;
+  std::error_code ec;
+  for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    if (it->path().filename().string().find(".tmp.") != std::string::npos) {
+      found.push_back(it->path().string());
+    }
+  }
+  return found;
+}
+
+TEST(PrenavReplayApp, AnOutThatCannotBeMadeOrWrittenIsABadArgumentBeforeAnyWork) {
+  // Issue 21 N10: exit 1 with a raw "filesystem error" before.
+  const fs::path d = dataset("bad_out");
+  const fs::path file = kWork / "a_file";
+  std::ofstream(file) << "x";
+  for (const std::string out : {file.string(), std::string("/proc/prenav_out"),
+                                std::string("/sys/prenav_out")}) {
+    const Result r = run(d.string() + " --config " + kScenario + " --out " + out + " --no-plots");
+    EXPECT_EQ(r.status, 2) << out << "\n" << r.output;
+    EXPECT_NE(r.output.find("prenav_replay: --out: cannot create the folder '" + out),
+              std::string::npos)
+        << r.output;
+    EXPECT_EQ(r.output.find("filesystem error"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find(" -> "), std::string::npos) << "no work before it\n" << r.output;
+  }
+  EXPECT_EQ(slurp(file), "x");
+}
+
+TEST(PrenavReplayApp, AModelThatCannotLoadLeavesEveryPreviousResultWhole) {
+  // Issue 21 N2: the good estimate_tum.txt was truncated to its header before the model was
+  // found broken. A dataset with a camera (and no frame), so the replay loads the model.
+  const fs::path d = dataset("model", true);
+  const fs::path out = kWork / "model_out";
+  fs::remove_all(out);
+  fs::create_directories(out);
+  const std::string streams = " --mavlink-odometry " + (out / "odometry.csv").string() +
+                              " --ros-pose " + (out / "pose.csv").string();
+  const Result good =
+      run(d.string() + " --config " + kScenario + " --out " + out.string() + " --no-plots" +
+          streams);
+  ASSERT_EQ(good.status, 0) << good.output;
+  const std::vector<std::string> files = {"estimate_tum.txt", "truth_tum.txt", "summary.json",
+                                          "runs/run_0000.csv", "odometry.csv", "pose.csv"};
+  std::vector<std::string> before;
+  for (const std::string& f : files) before.push_back(slurp(out / f));
+  ASSERT_EQ(lines_of(out / "estimate_tum.txt").size(), 7u);
+  // The same scenario with a model of NaN vertices.
+  std::ofstream(kWork / "nan.obj") << "v nan nan nan\nv nan nan nan\nv nan nan nan\nf 1 2 3\n";
+  std::ofstream(kWork / "nan.yaml")
+      << "model: nan.obj\nmetres_per_unit: 1\naxes_L: \"x y z\"\norigin_file: [0, 0, 0]\n"
+      << "boom_pivot_L_m: [-30, 0, 1.8]\nboom_length_m: 12\nboom_elevation_deg: 30\n";
+  std::ifstream in(kScenario);
+  std::string t(std::istreambuf_iterator<char>(in), {});
+  const std::string model = "../../assets/kc135r.yaml";
+  t.replace(t.find(model), model.size(), (kWork / "nan.yaml").string());
+  const fs::path broken = kWork / "broken_model.yaml";
+  std::ofstream(broken) << t;
+  const Result r = run(d.string() + " --config " + broken.string() + " --out " + out.string() +
+                       " --no-plots" + streams);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find((kWork / "nan.yaml").string() + ":1: model"), std::string::npos)
+      << r.output;
+  for (std::size_t k = 0; k < files.size(); ++k) {
+    EXPECT_EQ(slurp(out / files[k]), before[k]) << files[k] << " changed";
+  }
+  EXPECT_EQ(temporaries(out), std::vector<std::string>{});
 }
 
 }  // namespace

@@ -406,6 +406,17 @@ TEST(DatasetBadInput, BadSensorYamlNamesFileLineAndKey) {
       }
     }
   }
+  // Issue 21 N11: a resolution the renderer cannot draw is refused when read, located.
+  const int line = set("resolution", "resolution: [1000000, 24]");
+  try {
+    load_dataset(dir.string());
+    FAIL() << "no error for a 1000000 px wide camera";
+  } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find("cam0/sensor.yaml:" + std::to_string(line) +
+                                         ": resolution: each side at most 16384 px"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

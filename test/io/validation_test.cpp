@@ -355,6 +355,29 @@ TEST(IoValidation, RendererConfigOutOfRange) {
                8, "downscale", "must be >= 1");
 }
 
+// Issue 21 N11: sizes the renderer cannot draw are refused when read, located, with the
+// limit, instead of failing at run time with exit 1 and no file:line.
+TEST(IoValidation, RendererSizesBeyondWhatTheRendererCanDrawAreRefusedWhenRead) {
+  expect_error([] { load_renderer(replace(kRenderer, "width_px: 640", "width_px: 1000000")); },
+               "r.yaml", 6, "camera.width_px", "must be at most 16384");
+  expect_error([] { load_renderer(replace(kRenderer, "height_px: 512", "height_px: 16385")); },
+               "r.yaml", 7, "camera.height_px", "must be at most 16384");
+  expect_error([] { load_renderer(replace(kRenderer, "max_tiles: 64", "max_tiles: 10000")); },
+               "r.yaml", 12, "max_tiles", "must be 1..256");
+  // Each side within the limit, but the atlas too large: 256 tiles of 640x512.
+  expect_error([] { load_renderer(replace(kRenderer, "max_tiles: 64", "max_tiles: 256")); },
+               "r.yaml", 12, "max_tiles", "make an atlas of 83886080 px, more than");
+  expect_error([] { load_renderer(replace(kRenderer, "downscale: 1", "downscale: 600")); },
+               "r.yaml", 8, "downscale", "must be at most the camera's 640x512 px");
+  // The limits themselves are accepted.
+  const render::RendererConfig c = load_renderer(
+      replace(replace(replace(kRenderer, "width_px: 640", "width_px: 16384"), "max_tiles: 64",
+                      "max_tiles: 1"),
+              "height_px: 512", "height_px: 4096"));
+  EXPECT_EQ(c.camera.width, 16384);
+  EXPECT_EQ(load_renderer(replace(kRenderer, "max_tiles: 64", "max_tiles: 204")).max_tiles, 204);
+}
+
 // Optional keys are read through has(): finish() must know them as valid names to suggest
 // one for a misspelling, and still refuse the misspelt key.
 TEST(IoValidation, RendererConfigMisspeltOptionalKeyIsSuggested) {

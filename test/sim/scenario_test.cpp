@@ -94,6 +94,36 @@ TEST(Scenario, MissingModelIsRefused) {
   }
 }
 
+TEST(Scenario, AModelWithoutItsBoomIsRefusedWhereTheFormationComesFromIt) {
+  // Issue 21 M3: a sidecar without boom keys silently got the KC-135's formation.
+  const fs::path dir = fs::path(write_temp("boomless.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"))
+                           .parent_path();
+  const std::string sidecar = write_temp(
+      "boomless.yaml", "model: " + (dir / "boomless.obj").string() +
+                           "\nmetres_per_unit: 1\naxes_L: \"x y z\"\norigin_file: [0, 0, 0]\n"
+                           "boom_length_m: 10\n");
+  std::string text = shipped_text();
+  const std::string abs = std::string(PRENAV_SOURCE_DIR) + "/assets/kc135r.yaml";
+  text.replace(text.find(abs), abs.size(), sidecar);
+  const std::string path = write_temp("boomless_scenario.yaml", text);
+  try {
+    read_scenario(path, dirs());
+    FAIL() << "accepted";
+  } catch (const io::ConfigError& e) {
+    EXPECT_EQ(e.file(), path);
+    EXPECT_EQ(e.key(), "sensor.image.model");
+    EXPECT_GT(e.line(), 1);
+    EXPECT_NE(std::string(e.what()).find("lacks boom_pivot_L_m, boom_elevation_deg"),
+              std::string::npos)
+        << e.what();
+  }
+  // The scenario's own formation.geometry boom: accepted, and it is the boom used.
+  text.replace(text.find("  mode: precontact\n"), 18,
+               "  mode: precontact\n  geometry:\n    boom_length_m: 9.5\n");
+  const Scenario s = read_scenario(write_temp("boomless_given.yaml", text), dirs());
+  EXPECT_EQ(s.formation.geometry.boom_length_m, 9.5);
+}
+
 TEST(Scenario, NegativeRunsAndShortTrajectoryAreRefused) {
   std::string text = shipped_text();
   text.replace(text.find("runs: 30"), 8, "runs: 0");

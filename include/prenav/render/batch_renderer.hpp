@@ -42,6 +42,16 @@ class ConfigNode;
 
 namespace prenav::render {
 
+/// What a configuration may ask of the renderer, checked when it is read (file:line: key), so
+/// that a size it cannot draw is refused before any run instead of failing in it. The first
+/// two are the least every OpenGL 4.5 implementation supports (llvmpipe, the software
+/// renderer of CI: GL_MAX_TEXTURE_SIZE and GL_MAX_RENDERBUFFER_SIZE 16384, GL_MAX_UNIFORM_BLOCK_
+/// SIZE 64 KiB); the third keeps the atlas's largest texture, the geometry outputs' RGBA32F
+/// array (16 bytes a pixel), inside llvmpipe's 1 GiB a texture.
+inline constexpr int kMaxImageSidePx = 16384;  // width_px, height_px: GL_MAX_TEXTURE_SIZE
+inline constexpr int kMaxTiles = 256;  // max_tiles: GL_MAX_UNIFORM_BLOCK_SIZE 16 KiB / 64 B a pose
+inline constexpr long long kMaxAtlasPixels = 1LL << 26;  // max_tiles x tile width x tile height
+
 struct RendererConfig {
   CameraIntrinsics camera;
   int downscale = 1;  // tiles are camera.width/downscale x camera.height/downscale

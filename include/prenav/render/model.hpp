@@ -88,6 +88,10 @@ struct ModelFormation {
   std::optional<Eigen::Vector3d> boom_pivot_L_m;
   std::optional<double> boom_length_m;
   std::optional<double> boom_elevation_deg;
+  /// The boom keys the sidecar lacks ("" when it has all three), e.g. "boom_length_m,
+  /// boom_elevation_deg": where the formation must come from the model, a model without its
+  /// boom is refused rather than given another tanker's.
+  std::string missing() const;
 };
 ModelFormation read_model_formation(const std::string& sidecar_yaml_or_model_path);
 

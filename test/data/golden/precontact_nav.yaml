@@ -18,6 +18,10 @@ trajectory:
   duration_s: 62
 formation:
   mode: precontact
+  geometry:   # FormationGeometry's defaults, the boom this run was recorded with: its frozen
+    boom_pivot_L_m: [-30.0, 0.0, 1.8]   # sidecar has no boom keys, and a scenario whose
+    boom_length_m: 12.0                 # formation comes from such a model is refused
+    boom_elevation_deg: 30.0
 filter:
   filter_rate_hz: 10
   imu_preset: h764g
