@@ -143,14 +143,20 @@ TEST(PrenavReplayApp, WritesTheMavlinkAndRosStreamsOneLinePerEpoch) {
   // Issue 21 M2: PoseWithCovarianceStamped: the header's stamp and frame_id, no child frame.
   EXPECT_EQ(ros[0].substr(0, 33), "stamp_sec,stamp_nanosec,frame_id,");
   EXPECT_EQ(ros[0].find("child"), std::string::npos);
-  std::istringstream rin(ros[1]);
-  std::string sec, nanosec, frame;
-  std::getline(rin, sec, ',');
-  std::getline(rin, nanosec, ',');
-  std::getline(rin, frame, ',');
-  EXPECT_GT(std::stoll(sec), 0) << ros[1];
-  EXPECT_LT(std::stoll(nanosec), 1000000000LL) << ros[1];
-  EXPECT_EQ(frame, "receiver_flu") << ros[1];
+  // The epochs 0.5 s apart: the stamps say so, in whole seconds and nanoseconds.
+  std::vector<long long> stamp_ns;
+  for (std::size_t k = 1; k <= 2; ++k) {
+    std::istringstream rin(ros[k]);
+    std::string sec, nanosec, frame;
+    std::getline(rin, sec, ',');
+    std::getline(rin, nanosec, ',');
+    std::getline(rin, frame, ',');
+    EXPECT_GE(std::stoll(nanosec), 0) << ros[k];
+    EXPECT_LT(std::stoll(nanosec), 1000000000LL) << ros[k];
+    EXPECT_EQ(frame, "receiver_flu") << ros[k];
+    stamp_ns.push_back(std::stoll(sec) * 1000000000LL + std::stoll(nanosec));
+  }
+  EXPECT_EQ(stamp_ns[1] - stamp_ns[0], 500000000LL) << ros[1] << "\n" << ros[2];
   // A stream path that cannot be written is a bad argument, named.
   const Result bad = run(d.string() + " --config " + kScenario + " --out " + out.string() +
                          " --no-plots --ros-pose /sys/nope/pose.csv");
@@ -322,7 +328,7 @@ TEST(PrenavReplayApp, AnOutThatCannotBeMadeOrWrittenIsABadArgumentBeforeAnyWork)
   const fs::path d = dataset("bad_out");
   const fs::path file = kWork / "a_file";
   std::ofstream(file) << "x";
-  for (const std::string out : {file.string(), std::string("/proc/prenav_out"),
+  for (const std::string& out : {file.string(), std::string("/proc/prenav_out"),
                                 std::string("/sys/prenav_out")}) {
     const Result r = run(d.string() + " --config " + kScenario + " --out " + out + " --no-plots");
     EXPECT_EQ(r.status, 2) << out << "\n" << r.output;

@@ -39,7 +39,7 @@ io::BodyState body(const dynamics::BodyTruth& b) {
   return s;
 }
 
-// 300 s of ideal IMU at 100 Hz, truth every second: far too long to finish in real time
+// 60 s of ideal IMU at 100 Hz, truth every second: far too long to finish in real time
 // before the signal.
 fs::path long_dataset() {
   const fs::path dir = kWork / "dataset";
@@ -56,7 +56,7 @@ fs::path long_dataset() {
   x0.lead.t_s = t0;
   w.write_initial_state(x0);
   w.write_truth(t0, body(wing.at(t0)), body(lead->at(t0)));
-  for (int i = 1; i <= 30000; ++i) {
+  for (int i = 1; i <= 6000; ++i) {
     const double t = t0 + i * 0.01;
     w.write_imu(dynamics::ideal_imu(wing, t, 0.01));
     if (i % 100 == 0) w.write_truth(t, body(wing.at(t)), body(lead->at(t)));
@@ -103,8 +103,9 @@ void interrupt_and_check(int signo, const std::string& name) {
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
+    // One open file for both, so neither overwrites the other's lines.
     if (std::freopen(log.c_str(), "w", stdout) == nullptr) _exit(127);
-    if (std::freopen(log.c_str(), "a", stderr) == nullptr) _exit(127);
+    if (dup2(fileno(stdout), 2) < 0) _exit(127);
     execl(kApp.c_str(), kApp.c_str(), data.c_str(), "--config", kScenario.c_str(), "--out",
           out.c_str(), "--realtime", "--no-plots", static_cast<char*>(nullptr));
     _exit(127);
@@ -134,7 +135,7 @@ void interrupt_and_check(int signo, const std::string& name) {
   const std::vector<std::string> live = lines_of(out / "estimate_realtime_tum.txt");
   const std::vector<std::string> revised = lines_of(out / "estimate_tum.txt");
   EXPECT_GE(live.size(), 4u) << text;
-  EXPECT_LT(live.size(), 2u + 301u) << "the replay ran to its end";
+  EXPECT_LT(live.size(), 2u + 61u) << "the replay ran to its end";
   EXPECT_EQ(revised.size(), live.size());
   EXPECT_EQ(lines_of(out / "runs" / "run_0000.csv").size(), live.size());  // 2 comment lines
   std::ifstream f(out / "summary.json");
