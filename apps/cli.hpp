@@ -16,8 +16,8 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
-#include <utility>
 #include <unistd.h>
+#include <utility>
 #include <vector>
 
 namespace prenav::apps {

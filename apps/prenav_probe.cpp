@@ -178,9 +178,10 @@ int main(int argc, char** argv) {
   fmt::print("accepted {} / {}; latency median {:.1f} ms (renderer {:.1f} ms), {:.0f} iterations\n",
              ok, tried, med, median(ren), median(it_d));
   if (unusable > 0 || no_truth > 0) {
-    fmt::print("frames: {} probed, {} unusable (bad input, named above), {} without ground truth "
-               "within 5 ms\n",
-               tried, unusable, no_truth);
+    fmt::print(
+        "frames: {} probed, {} unusable (bad input, named above), {} without ground truth "
+        "within 5 ms\n",
+        tried, unusable, no_truth);
   }
   fmt::print("error RMS   x y z {:.4f} {:.4f} {:.4f} m, r p y {:.4f} {:.4f} {:.4f} deg\n", rms(0),
              rms(1), rms(2), rms(3) * kRadToDeg, rms(4) * kRadToDeg, rms(5) * kRadToDeg);

@@ -302,13 +302,13 @@ int main(int argc, char** argv) {
   std::atomic<int> finished{0};
   try {
     if (dataset_dir.empty()) {
-      fmt::print("prenav_sim: {} ({}), {} of {} runs, seed {}, {} thread(s) -> {}\n",
-                 scenario.name, config, indices.size(), scenario.runs, scenario.seed, threads, out);
+      fmt::print("prenav_sim: {} ({}), {} of {} runs, seed {}, {} thread(s) -> {}\n", scenario.name,
+                 config, indices.size(), scenario.runs, scenario.seed, threads, out);
     } else {
-      fmt::print("prenav_sim: {} ({}), run {} (of the scenario's {}) recorded as a dataset in {}, "
-                 "seed {} -> {}\n",
-                 scenario.name, config, indices.front(), scenario.runs, dataset_dir, scenario.seed,
-                 out);
+      fmt::print(
+          "prenav_sim: {} ({}), run {} (of the scenario's {}) recorded as a dataset in {}, "
+          "seed {} -> {}\n",
+          scenario.name, config, indices.front(), scenario.runs, dataset_dir, scenario.seed, out);
     }
     const prenav::sim::MonteCarlo mc(scenario);
     prenav::sim::ProgressBar bar(dataset_dir.empty() ? static_cast<int>(indices.size()) : 1);

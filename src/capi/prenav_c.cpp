@@ -253,8 +253,8 @@ prenav_status prenav_load_frame(const char* path, uint8_t* pixels, int width, in
     record.path = path;
     prenav::io::DataIssue issue;
     // The message names the frame file once, and the size asked for as the expected one.
-    const cv::Mat image = prenav::io::read_image(record, path, cv::Size(width, height), &issue,
-                                                 "the caller expects");
+    const cv::Mat image =
+        prenav::io::read_image(record, path, cv::Size(width, height), &issue, "the caller expects");
     if (image.empty()) return fail(PRENAV_ERROR_IO, "prenav_load_frame: " + issue.message);
     cv::Mat out(height, width, CV_8UC1, pixels, stride_bytes);
     if (image.type() == CV_8UC1) {

@@ -511,14 +511,22 @@ std::string png_problem(const std::vector<unsigned char>& b) {
 
 std::string depth_name(int depth) {
   switch (depth) {
-    case CV_8U: return "8-bit";
-    case CV_8S: return "8-bit signed";
-    case CV_16U: return "16-bit";
-    case CV_16S: return "16-bit signed";
-    case CV_32S: return "32-bit integer";
-    case CV_32F: return "32-bit float";
-    case CV_64F: return "64-bit float";
-    default: return fmt::format("depth code {}", depth);
+    case CV_8U:
+      return "8-bit";
+    case CV_8S:
+      return "8-bit signed";
+    case CV_16U:
+      return "16-bit";
+    case CV_16S:
+      return "16-bit signed";
+    case CV_32S:
+      return "32-bit integer";
+    case CV_32F:
+      return "32-bit float";
+    case CV_64F:
+      return "64-bit float";
+    default:
+      return fmt::format("depth code {}", depth);
   }
 }
 

@@ -113,8 +113,8 @@ MavlinkOdometry to_mavlink_odometry(const Solution& s, OdometrySubject subject, 
   m.pose_covariance = upper_triangle(T * p.cov * T.transpose());
   geo::Mat6 vel = geo::Mat6::Zero();
   vel.block<3, 3>(0, 0) = p.cov_v;
-  vel.block<3, 3>(3, 3) = geo::Mat3::Identity() * (kUnestimatedRateSigma_rad_per_s *
-                                                   kUnestimatedRateSigma_rad_per_s);
+  vel.block<3, 3>(3, 3) =
+      geo::Mat3::Identity() * (kUnestimatedRateSigma_rad_per_s * kUnestimatedRateSigma_rad_per_s);
   m.velocity_covariance = upper_triangle(vel);
   m.reset_counter = static_cast<std::uint8_t>(s.health.reacquisitions & 0xFF);
   m.estimator_type = kMavEstimatorVio;

@@ -17,8 +17,8 @@ CameraIntrinsics CameraIntrinsics::from_config(const io::ConfigNode& node) {
   c.width = node.get_int("width_px");
   c.height = node.get_int("height_px");
   // The renderer draws the camera's image whole (at downscale 1): at most a texture's side.
-  for (const auto& [key, v] : {std::pair<const char*, int>{"width_px", c.width},
-                               {"height_px", c.height}}) {
+  for (const auto& [key, v] :
+       {std::pair<const char*, int>{"width_px", c.width}, {"height_px", c.height}}) {
     if (v <= 0) node.fail(key, "must be > 0, got " + std::to_string(v));
     if (v > kMaxImageSidePx) {
       node.fail(key, "must be at most " + std::to_string(kMaxImageSidePx) +

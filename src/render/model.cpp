@@ -217,10 +217,10 @@ static fs::path sidecar_of(const std::string& sidecar_yaml_or_model_path) {
 
 std::string ModelFormation::missing() const {
   std::string m;
-  for (const auto& [given, key] : {std::pair<bool, const char*>{boom_pivot_L_m.has_value(),
-                                                                "boom_pivot_L_m"},
-                                   {boom_length_m.has_value(), "boom_length_m"},
-                                   {boom_elevation_deg.has_value(), "boom_elevation_deg"}}) {
+  for (const auto& [given, key] :
+       {std::pair<bool, const char*>{boom_pivot_L_m.has_value(), "boom_pivot_L_m"},
+        {boom_length_m.has_value(), "boom_length_m"},
+        {boom_elevation_deg.has_value(), "boom_elevation_deg"}}) {
     if (!given) m += (m.empty() ? "" : ", ") + std::string(key);
   }
   return m;

@@ -188,11 +188,12 @@ Scenario read_scenario(const std::string& path, const std::vector<std::string>& 
     if (!s.formation.boom_given) {
       const render::ModelFormation f = render::read_model_formation(c.model_path);
       if (const std::string missing = f.missing(); !missing.empty()) {
-        img.fail("model", "the formation's boom comes from the tanker model (formation.geometry "
-                          "gives none), but its sidecar " +
-                              c.model_path + " lacks " + missing +
-                              ": give the boom there or in formation.geometry (boom_pivot_L_m, "
-                              "boom_length_m, boom_elevation_deg)");
+        img.fail("model",
+                 "the formation's boom comes from the tanker model (formation.geometry "
+                 "gives none), but its sidecar " +
+                     c.model_path + " lacks " + missing +
+                     ": give the boom there or in formation.geometry (boom_pivot_L_m, "
+                     "boom_length_m, boom_elevation_deg)");
       }
       take_model_boom(s.formation.geometry, f);
     }

@@ -62,8 +62,8 @@ TEST(PrenavProbeApp, AnUndecodableFrameIsNamedCountedAndExitsTwo) {
   r = prenav::testing::run_app(
       "prenav_probe", scenario.string() + " " + data.string() + " --count 6 --quiet", kWork);
   EXPECT_EQ(r.status, 2) << r.output;
-  EXPECT_NE(r.output.find("prenav_probe: " + (data / "cam0" / "data.csv").string() + ":3: " +
-                          frame.string() + ": cannot be decoded"),
+  EXPECT_NE(r.output.find("prenav_probe: " + (data / "cam0" / "data.csv").string() +
+                          ":3: " + frame.string() + ": cannot be decoded"),
             std::string::npos)
       << r.output;
   EXPECT_NE(r.output.find(" / 2;"), std::string::npos) << r.output;  // the other two probed

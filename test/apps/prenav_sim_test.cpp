@@ -225,8 +225,8 @@ TEST(PrenavSimApp, AOneRunEnsembleSaysItsSpreadWasNotComputed) {
 TEST(PrenavSimApp, RendererSizesItCannotDrawAreRefusedBeforeAnyRun) {
   // Issue 21 N11: these passed validation and failed at run time (exit 1, no file:line).
   for (const auto& [from, to, key] :
-       {std::tuple<std::string, std::string, std::string>{
-            "width_px: 320", "width_px: 1000000", "sensor.image.renderer.camera.width_px"},
+       {std::tuple<std::string, std::string, std::string>{"width_px: 320", "width_px: 1000000",
+                                                          "sensor.image.renderer.camera.width_px"},
         {"max_tiles: 16", "max_tiles: 10000", "sensor.image.renderer.max_tiles"}}) {
     const std::string path = synthetic_scenario(from, to);
     const Result r = run(path + " --no-plots --out " + (kWork / "too_big").string());
@@ -251,8 +251,7 @@ TEST(PrenavSimApp, WriteDatasetWithMoreThanOneRunIsRefused) {
   const Result one = run(synthetic_scenario() + " --no-plots --write-dataset " + data.string() +
                          " --out " + (kWork / "two_run_out").string());
   ASSERT_EQ(one.status, 0) << one.output;
-  EXPECT_NE(one.output.find("run 0 (of the scenario's 3) recorded as a dataset"),
-            std::string::npos)
+  EXPECT_NE(one.output.find("run 0 (of the scenario's 3) recorded as a dataset"), std::string::npos)
       << one.output;
   EXPECT_EQ(one.output.find("3 of 3 runs"), std::string::npos) << one.output;
   EXPECT_TRUE(fs::exists(data / "imu0" / "data.csv"));

@@ -328,8 +328,8 @@ TEST(PrenavReplayApp, AnOutThatCannotBeMadeOrWrittenIsABadArgumentBeforeAnyWork)
   const fs::path d = dataset("bad_out");
   const fs::path file = kWork / "a_file";
   std::ofstream(file) << "x";
-  for (const std::string& out : {file.string(), std::string("/proc/prenav_out"),
-                                std::string("/sys/prenav_out")}) {
+  for (const std::string& out :
+       {file.string(), std::string("/proc/prenav_out"), std::string("/sys/prenav_out")}) {
     const Result r = run(d.string() + " --config " + kScenario + " --out " + out + " --no-plots");
     EXPECT_EQ(r.status, 2) << out << "\n" << r.output;
     EXPECT_NE(r.output.find("prenav_replay: --out: cannot create the folder '" + out),
@@ -350,12 +350,11 @@ TEST(PrenavReplayApp, AModelThatCannotLoadLeavesEveryPreviousResultWhole) {
   fs::create_directories(out);
   const std::string streams = " --mavlink-odometry " + (out / "odometry.csv").string() +
                               " --ros-pose " + (out / "pose.csv").string();
-  const Result good =
-      run(d.string() + " --config " + kScenario + " --out " + out.string() + " --no-plots" +
-          streams);
+  const Result good = run(d.string() + " --config " + kScenario + " --out " + out.string() +
+                          " --no-plots" + streams);
   ASSERT_EQ(good.status, 0) << good.output;
-  const std::vector<std::string> files = {"estimate_tum.txt", "truth_tum.txt", "summary.json",
-                                          "runs/run_0000.csv", "odometry.csv", "pose.csv"};
+  const std::vector<std::string> files = {"estimate_tum.txt",  "truth_tum.txt", "summary.json",
+                                          "runs/run_0000.csv", "odometry.csv",  "pose.csv"};
   std::vector<std::string> before;
   for (const std::string& f : files) before.push_back(slurp(out / f));
   ASSERT_EQ(lines_of(out / "estimate_tum.txt").size(), 7u);

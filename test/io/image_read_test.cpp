@@ -20,8 +20,8 @@ namespace fs = std::filesystem;
 using namespace prenav::io;
 
 fs::path work() {
-  const fs::path d = fs::path(PRENAV_BINARY_DIR) / "test_output" /
-                     ("image_read_" + std::to_string(::getpid()));
+  const fs::path d =
+      fs::path(PRENAV_BINARY_DIR) / "test_output" / ("image_read_" + std::to_string(::getpid()));
   fs::create_directories(d);
   return d;
 }
@@ -68,8 +68,8 @@ TEST(ReadImage, ACorruptOrTruncatedPngIsOneLocatedMessageWithoutLibpngsLine) {
   const fs::path bad = work() / "flipped.png", cut = work() / "truncated.png";
   write_bytes(bad, flipped);
   write_bytes(cut, truncated);
-  for (const auto& [p, why] : {std::pair<fs::path, std::string>{bad, "a corrupt PNG"},
-                               {cut, "a truncated PNG"}}) {
+  for (const auto& [p, why] :
+       {std::pair<fs::path, std::string>{bad, "a corrupt PNG"}, {cut, "a truncated PNG"}}) {
     DataIssue i;
     ::testing::internal::CaptureStderr();
     const cv::Mat m = read_image(record_of(p), "cam0/data.csv", cv::Size(32, 24), &i);

@@ -370,10 +370,10 @@ TEST(IoValidation, RendererSizesBeyondWhatTheRendererCanDrawAreRefusedWhenRead) 
   expect_error([] { load_renderer(replace(kRenderer, "downscale: 1", "downscale: 600")); },
                "r.yaml", 8, "downscale", "must be at most the camera's 640x512 px");
   // The limits themselves are accepted.
-  const render::RendererConfig c = load_renderer(
-      replace(replace(replace(kRenderer, "width_px: 640", "width_px: 16384"), "max_tiles: 64",
-                      "max_tiles: 1"),
-              "height_px: 512", "height_px: 4096"));
+  const render::RendererConfig c =
+      load_renderer(replace(replace(replace(kRenderer, "width_px: 640", "width_px: 16384"),
+                                    "max_tiles: 64", "max_tiles: 1"),
+                            "height_px: 512", "height_px: 4096"));
   EXPECT_EQ(c.camera.width, 16384);
   EXPECT_EQ(load_renderer(replace(kRenderer, "max_tiles: 64", "max_tiles: 204")).max_tiles, 204);
 }

@@ -96,8 +96,8 @@ TEST(Scenario, MissingModelIsRefused) {
 
 TEST(Scenario, AModelWithoutItsBoomIsRefusedWhereTheFormationComesFromIt) {
   // Issue 21 M3: a sidecar without boom keys silently got the KC-135's formation.
-  const fs::path dir = fs::path(write_temp("boomless.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"))
-                           .parent_path();
+  const fs::path dir =
+      fs::path(write_temp("boomless.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")).parent_path();
   const std::string sidecar = write_temp(
       "boomless.yaml", "model: " + (dir / "boomless.obj").string() +
                            "\nmetres_per_unit: 1\naxes_L: \"x y z\"\norigin_file: [0, 0, 0]\n"

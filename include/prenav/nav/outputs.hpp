@@ -98,7 +98,7 @@ enum class RosAxes : std::uint8_t { kFlu, kFrd };
 /// the tanker's ("tanker_<axes>"). kFlu turns both frames' y and z axes (REP 103); kFrd keeps
 /// the FRD axes.
 RosPoseWithCovarianceStamped to_ros_pose(const Solution& s, OdometrySubject subject,
-                                  RosAxes axes = RosAxes::kFlu);
+                                         RosAxes axes = RosAxes::kFlu);
 
 /// One CSV line per message (fields in the messages' order, arrays expanded: q_w..q_z,
 /// pose_covariance_0..20, ...; the ROS header as stamp_sec, stamp_nanosec, frame_id; numbers
