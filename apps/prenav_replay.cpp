@@ -371,6 +371,26 @@ int main(int argc, char** argv) {
     return kBadInput;
   } catch (const std::exception& e) {
     fmt::print(stderr, "prenav_replay: {}\n", e.what());
+    // A failure while replaying (a stream that cannot be written, say): the rows before it
+    // are kept where they can be (a stream whose write failed was discarded whole).
+    if (engine && tum && !engine->partial().run.samples.empty()) {
+      const auto keep = [](auto& stream) {
+        try {
+          if (stream) stream->commit();
+        } catch (const std::exception&) {
+          // the stream that failed (discarded whole), or said with the failure above
+        }
+      };
+      keep(tum);
+      keep(mavlink);
+      keep(ros);
+      try {
+        write_results(out, engine->config(), data, engine->partial(), wall(), realtime, e.what());
+        fmt::print(stderr, "prenav_replay: the results before it are in {}\n", out);
+      } catch (const std::exception& w) {
+        fmt::print(stderr, "prenav_replay: {}\n", w.what());
+      }
+    }
     return 1;
   }
   if (!no_plots && data.has_truth()) {
