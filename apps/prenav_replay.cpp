@@ -5,7 +5,8 @@
 //                 [--image-delay S] [--bad-input fail|skip] [--no-plots]
 //
 // Writes DIR/estimate_tum.txt (the tanker's pose relative to the receiver body, TUM format,
-// one line per logged epoch, flushed as it goes; with --realtime the live estimates go to
+// one line per logged epoch, flushed into its temporary as it goes and renamed into place when
+// the replay ends or stops; with --realtime the live estimates go to
 // DIR/estimate_realtime_tum.txt and estimate_tum.txt holds them with every delayed measurement
 // applied), DIR/runs/run_0000.csv (the simulator's
 // per-step CSV) and DIR/summary.json; with ground truth also DIR/truth_tum.txt, the simulator's

@@ -72,11 +72,12 @@ std::vector<std::string> lines_of(const fs::path& p) {
   return v;
 }
 
-// The temporary the live stream is written to (io::AtomicFile), or empty.
-fs::path live_temporary(const fs::path& out) {
+// The file the live stream is being written to (its io::AtomicFile temporary, or the file
+// itself where it is written in place), or empty.
+fs::path live_stream(const fs::path& out) {
   std::error_code ec;
   for (fs::directory_iterator it(out, ec), end; !ec && it != end; it.increment(ec)) {
-    if (it->path().filename().string().rfind("estimate_realtime_tum.txt.tmp.", 0) == 0) {
+    if (it->path().filename().string().rfind("estimate_realtime_tum.txt", 0) == 0) {
       return it->path();
     }
   }
@@ -114,7 +115,7 @@ void interrupt_and_check(int signo, const std::string& name) {
   // stops a hang).
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
   while (std::chrono::steady_clock::now() < deadline) {
-    const fs::path tmp = live_temporary(out);
+    const fs::path tmp = live_stream(out);
     if (!tmp.empty() && lines_of(tmp).size() >= 4) break;  // 2 comment lines, 2 rows
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
