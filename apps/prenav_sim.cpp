@@ -7,6 +7,7 @@
 // --write-dataset DIR runs one run (the first selected: run 0, or the shard's first) recorded
 // as an ASL/EuRoC dataset in DIR (io/dataset.hpp: IMU, the frames the image update saw, truth,
 // initial state); `prenav_replay DIR --config CONFIG.yaml` reproduces that run's estimates.
+// With it --runs N > 1 is refused (exit 2): a dataset is one run.
 //
 // Per run DIR/runs/run_NNNN.csv (written as soon as the run finishes), then DIR/summary.json
 // and the plots DIR/plots/*.png (scripts/plot_sim.py, matplotlib). Exit status: 0 done,
@@ -88,7 +89,12 @@ void make_plots(const std::string& out_dir, const std::string& script) {
 }
 
 void print_summary(const json& s) {
+  // A figure not computed is null in the summary: said so, never printed as "nan".
   const auto v3 = [&](const json& a) {
+    if (!a.is_array() || a.size() != 3 || !a[0].is_number() || !a[1].is_number() ||
+        !a[2].is_number()) {
+      return std::string("not computed");
+    }
     return fmt::format("[{:.3f}, {:.3f}, {:.3f}]", a[0].get<double>(), a[1].get<double>(),
                        a[2].get<double>());
   };
@@ -96,6 +102,8 @@ void print_summary(const json& s) {
              s["runs"].get<int>(), s["sensor"].get<std::string>(), s["imu"].get<std::string>());
   fmt::print("  position error RMS (W, m)   {}\n", v3(s["position_error_m"]["rms"]));
   fmt::print("  max |ensemble mean| (m)     {}\n", v3(s["position_error_m"]["max_abs_mean"]));
+  fmt::print("  max ensemble sigma (m)      {}{}\n", v3(s["position_error_m"]["max_sigma"]),
+             s["runs"].get<int>() < 2 ? " (needs 2 runs or more)" : "");
   fmt::print("  attitude RMS (deg)          {}\n", v3(s["attitude_error_deg"]["rms"]));
   if (s["position_error_m"]["rms_steady"][0].is_number()) {
     fmt::print("  from {:.0f} s on: position RMS {} m, attitude RMS {} deg\n",
@@ -234,6 +242,14 @@ int main(int argc, char** argv) {
   });
   if (!read) return kBadInput;
   prenav::sim::Scenario scenario = std::move(*read);
+  // A dataset is one run (README): --runs N > 1 with it would silently make one dataset of N.
+  if (!dataset_dir.empty() && runs && *runs > 1) {
+    fmt::print(stderr,
+               "prenav_sim: --write-dataset records one run, --runs {} asks for {} (use --runs 1, "
+               "or leave --runs out: the first run, or the --shard's first, is recorded)\n",
+               *runs, *runs);
+    return kBadInput;
+  }
   if (runs) scenario.runs = *runs;
   if (seed) scenario.seed = static_cast<std::uint64_t>(*seed);
 
@@ -279,20 +295,24 @@ int main(int argc, char** argv) {
        {std::pair<const char*, fs::path>{"--out", fs::path(out) / "runs"},
         {"--write-dataset", fs::path(dataset_dir)}}) {
     if (folder.empty()) continue;
-    std::error_code ec;
-    fs::create_directories(folder, ec);
-    if (ec || !fs::is_directory(folder)) {
-      fmt::print(stderr, "prenav_sim: {}: cannot create the folder '{}': {}\n", option,
-                 folder.string(), ec ? ec.message() : "a file of that name is in the way");
+    if (const auto why = prenav::apps::prepare_output_folder(option, folder)) {
+      fmt::print(stderr, "prenav_sim: {}\n", *why);
       return kBadInput;
     }
   }
   std::atomic<int> finished{0};
   try {
-    fmt::print("prenav_sim: {} ({}), {} of {} runs, seed {}, {} thread(s) -> {}\n", scenario.name,
-               config, indices.size(), scenario.runs, scenario.seed, threads, out);
+    if (dataset_dir.empty()) {
+      fmt::print("prenav_sim: {} ({}), {} of {} runs, seed {}, {} thread(s) -> {}\n", scenario.name,
+                 config, indices.size(), scenario.runs, scenario.seed, threads, out);
+    } else {
+      fmt::print(
+          "prenav_sim: {} ({}), run {} (of the scenario's {}) recorded as a dataset in {}, "
+          "seed {} -> {}\n",
+          scenario.name, config, indices.front(), scenario.runs, dataset_dir, scenario.seed, out);
+    }
     const prenav::sim::MonteCarlo mc(scenario);
-    prenav::sim::ProgressBar bar(static_cast<int>(indices.size()));
+    prenav::sim::ProgressBar bar(dataset_dir.empty() ? static_cast<int>(indices.size()) : 1);
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     const auto write_csv = [&](const prenav::eval::RunResult& r) {

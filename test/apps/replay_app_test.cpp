@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <sys/wait.h>
@@ -50,8 +51,9 @@ io::BodyState body(const dynamics::BodyTruth& b) {
   return s;
 }
 
-// 2 s of ideal IMU at 100 Hz behind the tanker, truth at t0 and every 0.5 s, no camera.
-fs::path dataset(const std::string& name) {
+// 2 s of ideal IMU at 100 Hz behind the tanker, truth at t0 and every 0.5 s, no camera (with
+// `camera`: the scenario's camera, and no frame).
+fs::path dataset(const std::string& name, bool camera = false) {
   const fs::path dir = kWork / name;
   fs::remove_all(dir);
   const sim::Scenario s =
@@ -60,7 +62,8 @@ fs::path dataset(const std::string& name) {
   const dynamics::Formation wing(lead, s.formation.geometry, s.formation.schedule);
   io::ImuSensorInfo imu;
   imu.rate_hz = 100.0;
-  io::DatasetWriter w(dir.string(), imu, std::nullopt);
+  io::DatasetWriter w(dir.string(), imu,
+                      camera ? sim::camera_sensor_info(s) : std::optional<io::CameraSensorInfo>());
   const double t0 = s.trajectory.t0_s;
   filter::NominalState x0 = filter::nominal_from(wing.at(t0).nav_state(), lead->at(t0).nav_state());
   x0.lead.t_s = t0;
@@ -132,7 +135,28 @@ TEST(PrenavReplayApp, WritesTheMavlinkAndRosStreamsOneLinePerEpoch) {
   EXPECT_EQ(f[1], 12.0);
   EXPECT_GT(f[3], 0.0);
   EXPECT_NEAR(f[6], 1.0, 1e-3);
-  EXPECT_EQ(ros[1].substr(0, 24), "receiver_flu,tanker_flu,");
+  // Issue 21 M1: every field a number (the angular speeds 0, not NaN; the velocity covariance
+  // all finite, its only "unknown" being a NaN first element), estimator MAV_ESTIMATOR_TYPE_VIO.
+  for (std::size_t k = 0; k < f.size(); ++k) EXPECT_TRUE(std::isfinite(f[k])) << "field " << k;
+  EXPECT_EQ(f[13], 0.0);  // rollspeed
+  EXPECT_EQ(f[59], 3.0);  // estimator_type
+  // Issue 21 M2: PoseWithCovarianceStamped: the header's stamp and frame_id, no child frame.
+  EXPECT_EQ(ros[0].substr(0, 33), "stamp_sec,stamp_nanosec,frame_id,");
+  EXPECT_EQ(ros[0].find("child"), std::string::npos);
+  // The epochs 0.5 s apart: the stamps say so, in whole seconds and nanoseconds.
+  std::vector<long long> stamp_ns;
+  for (std::size_t k = 1; k <= 2; ++k) {
+    std::istringstream rin(ros[k]);
+    std::string sec, nanosec, frame;
+    std::getline(rin, sec, ',');
+    std::getline(rin, nanosec, ',');
+    std::getline(rin, frame, ',');
+    EXPECT_GE(std::stoll(nanosec), 0) << ros[k];
+    EXPECT_LT(std::stoll(nanosec), 1000000000LL) << ros[k];
+    EXPECT_EQ(frame, "receiver_flu") << ros[k];
+    stamp_ns.push_back(std::stoll(sec) * 1000000000LL + std::stoll(nanosec));
+  }
+  EXPECT_EQ(stamp_ns[1] - stamp_ns[0], 500000000LL) << ros[1] << "\n" << ros[2];
   // A stream path that cannot be written is a bad argument, named.
   const Result bad = run(d.string() + " --config " + kScenario + " --out " + out.string() +
                          " --no-plots --ros-pose /sys/nope/pose.csv");
@@ -280,6 +304,80 @@ TEST(PrenavReplayApp, SimWriteDatasetThenReplayReproducesTheSimulatedRun) {
   const nlohmann::json j = summary(rep_out);
   EXPECT_EQ(j["replay"]["update_status"]["ok"].get<int>(), 3) << j["replay"].dump(1);
   EXPECT_NE(r.output.find("image outcomes: ok 3"), std::string::npos) << r.output;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), {}};
+}
+
+// Every file under `dir` whose name holds ".tmp." (an io::AtomicFile temporary).
+std::vector<std::string> temporaries(const fs::path& dir) {
+  std::vector<std::string> found;
+  std::error_code ec;
+  for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    if (it->path().filename().string().find(".tmp.") != std::string::npos) {
+      found.push_back(it->path().string());
+    }
+  }
+  return found;
+}
+
+TEST(PrenavReplayApp, AnOutThatCannotBeMadeOrWrittenIsABadArgumentBeforeAnyWork) {
+  // Issue 21 N10: exit 1 with a raw "filesystem error" before.
+  const fs::path d = dataset("bad_out");
+  const fs::path file = kWork / "a_file";
+  std::ofstream(file) << "x";
+  for (const std::string& out :
+       {file.string(), std::string("/proc/prenav_out"), std::string("/sys/prenav_out")}) {
+    const Result r = run(d.string() + " --config " + kScenario + " --out " + out + " --no-plots");
+    EXPECT_EQ(r.status, 2) << out << "\n" << r.output;
+    EXPECT_NE(r.output.find("prenav_replay: --out: cannot create the folder '" + out),
+              std::string::npos)
+        << r.output;
+    EXPECT_EQ(r.output.find("filesystem error"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find(" -> "), std::string::npos) << "no work before it\n" << r.output;
+  }
+  EXPECT_EQ(slurp(file), "x");
+}
+
+TEST(PrenavReplayApp, AModelThatCannotLoadLeavesEveryPreviousResultWhole) {
+  // Issue 21 N2: the good estimate_tum.txt was truncated to its header before the model was
+  // found broken. A dataset with a camera (and no frame), so the replay loads the model.
+  const fs::path d = dataset("model", true);
+  const fs::path out = kWork / "model_out";
+  fs::remove_all(out);
+  fs::create_directories(out);
+  const std::string streams = " --mavlink-odometry " + (out / "odometry.csv").string() +
+                              " --ros-pose " + (out / "pose.csv").string();
+  const Result good = run(d.string() + " --config " + kScenario + " --out " + out.string() +
+                          " --no-plots" + streams);
+  ASSERT_EQ(good.status, 0) << good.output;
+  const std::vector<std::string> files = {"estimate_tum.txt",  "truth_tum.txt", "summary.json",
+                                          "runs/run_0000.csv", "odometry.csv",  "pose.csv"};
+  std::vector<std::string> before;
+  for (const std::string& f : files) before.push_back(slurp(out / f));
+  ASSERT_EQ(lines_of(out / "estimate_tum.txt").size(), 7u);
+  // The same scenario with a model of NaN vertices.
+  std::ofstream(kWork / "nan.obj") << "v nan nan nan\nv nan nan nan\nv nan nan nan\nf 1 2 3\n";
+  std::ofstream(kWork / "nan.yaml")
+      << "model: nan.obj\nmetres_per_unit: 1\naxes_L: \"x y z\"\norigin_file: [0, 0, 0]\n"
+      << "boom_pivot_L_m: [-30, 0, 1.8]\nboom_length_m: 12\nboom_elevation_deg: 30\n";
+  std::ifstream in(kScenario);
+  std::string t(std::istreambuf_iterator<char>(in), {});
+  const std::string model = "../../assets/kc135r.yaml";
+  t.replace(t.find(model), model.size(), (kWork / "nan.yaml").string());
+  const fs::path broken = kWork / "broken_model.yaml";
+  std::ofstream(broken) << t;
+  const Result r = run(d.string() + " --config " + broken.string() + " --out " + out.string() +
+                       " --no-plots" + streams);
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find((kWork / "nan.yaml").string() + ":1: model"), std::string::npos)
+      << r.output;
+  for (std::size_t k = 0; k < files.size(); ++k) {
+    EXPECT_EQ(slurp(out / files[k]), before[k]) << files[k] << " changed";
+  }
+  EXPECT_EQ(temporaries(out), std::vector<std::string>{});
 }
 
 }  // namespace
