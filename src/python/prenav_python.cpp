@@ -549,4 +549,10 @@ PYBIND11_MODULE(_prenav, m) {
         "threads"_a = 1, "the ensemble summary of a scenario (summary.json as a dict)");
   m.def("record_dataset", &record_dataset, "path"_a, "out_dir"_a, "run"_a = 0,
         "record one run of a scenario as a dataset; returns its estimates");
+  // Where this copy looks for presets and shaders (io/data_paths.hpp), first first: a check of
+  // an installed package's layout (scripts/python-wheel-test.sh), not public API.
+  m.def("_data_dirs", [] {
+    return py::dict("config"_a = prenav::io::config_dirs(),
+                    "shaders"_a = prenav::io::shader_dirs(""));
+  });
 }
