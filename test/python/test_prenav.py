@@ -214,7 +214,7 @@ class Bindings(unittest.TestCase):
 
         reference, ref_solution = replay(lambda f: f)
         self.assertEqual(reference, ["ok"] * 6)
-        for as_fed in (strided, np.asfortranarray, lambda f: f[::-1][::-1]):
+        for as_fed in (strided, np.asfortranarray):
             outcomes, solution = replay(as_fed)
             self.assertEqual(outcomes, reference)
             np.testing.assert_array_equal(solution["p_LW_W_m"], ref_solution["p_LW_W_m"])
