@@ -81,7 +81,12 @@ std::string yaml_number(const py::handle& v, const std::string& name) {
       PyNumber_Check(v.ptr()) == 0 || PyComplex_Check(v.ptr()) != 0) {
     raise(PyExc_TypeError, name + " must be a number, got " + type_name(v));
   }
-  const double x = v.cast<double>();
+  double x = 0.0;
+  try {
+    x = v.cast<double>();  // a numpy array of several values is a "number" that does not cast
+  } catch (const py::cast_error&) {
+    raise(PyExc_TypeError, name + " must be a number, got " + type_name(v));
+  }
   if (std::isnan(x)) return ".nan";
   if (std::isinf(x)) return x > 0.0 ? ".inf" : "-.inf";
   char text[32];

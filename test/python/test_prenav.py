@@ -250,6 +250,7 @@ class Bindings(unittest.TestCase):
             ({"cy_px": -inf}, {}, ValueError, "cy_px"),
             ({"fx_px": "abc"}, {}, TypeError, "fx_px"),
             ({"cy_px": [1.0]}, {}, TypeError, "cy_px"),
+            ({"cx_px": np.array([1.0, 2.0])}, {}, TypeError, "cx_px"),
             ({"width_px": 320.5}, {}, TypeError, "width_px"),
             ({"height_px": True}, {}, TypeError, "height_px"),
             ({"fov_deg": 50.0}, {}, ValueError, "fov_deg"),
