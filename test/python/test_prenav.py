@@ -11,7 +11,6 @@ Run against build/python (ctest python_bindings, PYTHONPATH=build/python) or an 
 package (scripts/python-wheel-test.sh); the test data are found beside this file.
 """
 import ast
-import math
 import os
 import re
 import shutil
