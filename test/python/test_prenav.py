@@ -37,11 +37,6 @@ CAMERA = {"fx_px": 343.1, "fy_px": 343.1, "cx_px": 159.5, "cy_px": 127.5,
 # interpreters that must import the same one.
 PACKAGE_PARENT = os.path.dirname(os.path.dirname(os.path.abspath(prenav.__file__)))
 
-# PENDING-N6N7: nav::RelativeNavigator's validation of the initial state, the covariance and
-# the IMU interval (another change) is not in this branch's base. The tests marked with it
-# fail today (an expected failure); once that change is merged they pass, which unittest
-# reports as an unexpected success and counts as a failure: then delete this marker's uses.
-pending_navigator_validation = unittest.expectedFailure
 
 
 def camera_pose(behind_m, below_m):
@@ -324,7 +319,6 @@ class Bindings(unittest.TestCase):
             prenav.Navigator(NAVIGATOR, without)
         self.assertIn("lead_p_L_e_m", str(e.exception))
 
-    @pending_navigator_validation
     def test_a_nan_initial_state_is_a_value_error(self):
         state = prenav.Dataset(self.dataset_dir).initial_state
         p = np.array(state["wing_p_eb_e_m"], dtype=float)
@@ -332,7 +326,6 @@ class Bindings(unittest.TestCase):
         with self.assertRaises(ValueError):
             prenav.Navigator(NAVIGATOR, dict(state, wing_p_eb_e_m=p))
 
-    @pending_navigator_validation
     def test_a_covariance_with_a_negative_variance_is_a_value_error(self):
         state = prenav.Dataset(self.dataset_dir).initial_state
         P = np.array(state["covariance"], dtype=float)
@@ -340,7 +333,6 @@ class Bindings(unittest.TestCase):
         with self.assertRaises(ValueError):
             prenav.Navigator(NAVIGATOR, dict(state, covariance=P))
 
-    @pending_navigator_validation
     def test_an_imu_interval_unlike_its_timestamps_is_refused(self):
         d, nav = self._navigator()
         events = [e for e in d.events() if e[0] == "imu"]
