@@ -30,10 +30,6 @@ class BadArgument : public std::runtime_error {
 /// Where the apps look for presets and referenced configs (io::config_dirs): $PRENAV_CONFIG_DIR,
 /// the installed tree's config/, the source tree's, the configured install prefix's.
 inline std::vector<std::string> config_dirs() { return io::config_dirs(); }
-  dirs.emplace_back(std::string(PRENAV_SOURCE_DIR) + "/config");
-  dirs.emplace_back(PRENAV_CONFIG_INSTALL_DIR);
-  return dirs;
-}
 
 /// Argument checks that say what is allowed ("--runs: must be a positive integer, got 0"),
 /// where CLI11's own ranges print their bounds as 309-digit numbers.

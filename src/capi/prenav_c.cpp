@@ -66,10 +66,6 @@ prenav_status fail_current(const char* what_call) {
   }
 }
 
-  dirs.emplace_back(PRENAV_CONFIG_INSTALL_DIR);
-  return dirs;
-}
-
 template <int R, int C>
 void put(const Eigen::Matrix<double, R, C>& m, double* out) {
   for (int i = 0; i < R; ++i) {

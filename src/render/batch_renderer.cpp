@@ -43,13 +43,6 @@ RendererConfig RendererConfig::from_config(const io::ConfigNode& node) {
 std::vector<std::string> shader_search_paths(const std::string& explicit_dir) {
   return io::shader_dirs(explicit_dir);
 }
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) paths.push_back((exe.parent_path() / ".." / "share" / "prenav" / "shaders").string());
-  paths.emplace_back(PRENAV_SHADER_INSTALL_DIR);
-  paths.emplace_back(PRENAV_SHADER_BUILD_DIR);
-  return paths;
-}
 
 cv::Mat Atlas::tile(int k) const {
   if (k < 0 || k >= tile_count_) {
