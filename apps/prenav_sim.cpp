@@ -220,7 +220,9 @@ int main(int argc, char** argv) {
     const auto found = find_default_scenario();
     if (!found) {
       std::string searched;
-      for (const auto& d : prenav::apps::config_dirs()) searched += (searched.empty() ? "" : ", ") + d;
+      for (const auto& d : prenav::apps::config_dirs()) {
+        searched += (searched.empty() ? "" : ", ") + d;
+      }
       fmt::print(stderr,
                  "prenav_sim: no CONFIG given and no scenarios/precontact_nav_realistic.yaml in "
                  "the config folders ({})\n",
