@@ -117,6 +117,55 @@ TEST(Summarize, StatisticsOfAKnownEnsembleAndOrderIndependence) {
   EXPECT_EQ(summarize(info, {b, a}, 1.0).dump(), j.dump());
 }
 
+// The Wilson-Hilferty approximation of the chi-square quantile (independent of the bisection
+// that filter::chi2_quantile does): (chi2_p(k) / k)^(1/3) is close to normal with mean
+// 1 - 2 / (9k) and variance 2 / (9k). z_p is the normal quantile (+/-1.959964 at 97.5 / 2.5 %).
+double wilson_hilferty(double z_p, double k) {
+  const double a = 2.0 / (9.0 * k);
+  return k * std::pow(1.0 - a + z_p * std::sqrt(a), 3);
+}
+
+// Issue 21: summary.json's bounds of the ensemble mean (mean_lower / mean_upper) were never
+// read by a test, so replacing them by one sample's bounds survived. A consistent filter's
+// NEES at an epoch is chi2(6) in each of N runs, so their mean is chi2(6N) / N; the NIS of its
+// `count` applied updates is white, so their mean is chi2(6 count) / count. 10 runs of 31
+// epochs: the NEES mean of N = 10 runs (k = 60), the NIS mean of count = 300 updates (the first
+// epoch of each run has none; k = 1800).
+// Reference values: a 30-digit inversion of the regularised incomplete gamma function (mpmath),
+//   chi2_0.025(60) = 40.48174804284183,    chi2_0.975(60) = 83.29767487717319,
+//   chi2_0.025(1800) = 1684.307776987016,  chi2_0.975(1800) = 1919.480531988793;
+// chi2_quantile's bisection stops at 1e-12 relative, so 1e-10 relative. Wilson-Hilferty, a
+// second and independent check: its relative error at the 2.5 and 97.5 % points is at most
+// 1.9e-4 for every k >= 60 (the same inversion, k = 60..2000) and falls with k, so 1e-3.
+// One sample's bounds (chi2(6): 1.24 and 14.45) are off by factors 1.9 to 30 from these.
+TEST(Summarize, BoundsOfTheEnsembleMeanAreChiSquareOfTheSumOverItsCount) {
+  std::vector<RunResult> runs;
+  for (int i = 0; i < 10; ++i) runs.push_back(random_run(i, 500 + i, 31));
+  const auto j = summarize(EnsembleInfo{}, runs, 1.0);
+  ASSERT_EQ(j["nis"]["count"].get<int>(), 300);
+  constexpr double z = 1.959963984540054;
+  const struct {
+    const char* block;
+    double n, k, lo, hi;
+  } cases[] = {{"nees", 10.0, 60.0, 40.48174804284183, 83.29767487717319},
+               {"nis", 300.0, 1800.0, 1684.307776987016, 1919.480531988793}};
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.block);
+    const double lo = j[c.block]["mean_lower"].get<double>();
+    const double hi = j[c.block]["mean_upper"].get<double>();
+    EXPECT_NEAR(lo, c.lo / c.n, 1e-10 * lo);
+    EXPECT_NEAR(hi, c.hi / c.n, 1e-10 * hi);
+    EXPECT_NEAR(lo, wilson_hilferty(-z, c.k) / c.n, 1e-3 * lo);
+    EXPECT_NEAR(hi, wilson_hilferty(z, c.k) / c.n, 1e-3 * hi);
+    // One sample's bounds stay chi2(6)'s.
+    EXPECT_NEAR(j[c.block]["sample_lower"].get<double>(), 1.2373442457912027, 1e-9);
+    EXPECT_NEAR(j[c.block]["sample_upper"].get<double>(), 14.44937533544792, 1e-9);
+  }
+  // The per-epoch NEES bounds are those of the mean of N runs too.
+  EXPECT_EQ(j["nees"]["lower"].get<double>(), j["nees"]["mean_lower"].get<double>());
+  EXPECT_EQ(j["nees"]["upper"].get<double>(), j["nees"]["mean_upper"].get<double>());
+}
+
 TEST(Summarize, RefusesRunsWithDifferentEpochs) {
   EnsembleInfo info;
   EXPECT_THROW(summarize(info, {random_run(0, 1, 5), random_run(1, 2, 6)}, 0.0),
