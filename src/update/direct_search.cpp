@@ -29,6 +29,7 @@
 // camera rotation, the model's scale and the shape's pose bias.
 #include <prenav/geo/units.hpp>
 #include <prenav/render/model.hpp>
+#include <prenav/update/robust_scale.hpp>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Dense>
@@ -85,14 +86,6 @@ double loss_weight(Loss loss, double t, const DirectConfig& c) {
     }
   }
   return 1.0;
-}
-
-// 1.4826 times the median absolute value (the Gaussian sigma of a contaminated sample).
-double robust_scale(std::vector<double>& abs_values) {
-  if (abs_values.empty()) return 0.0;
-  const auto mid = abs_values.begin() + static_cast<std::ptrdiff_t>(abs_values.size() / 2);
-  std::nth_element(abs_values.begin(), mid, abs_values.end());
-  return 1.4826 * *mid;
 }
 
 // The compared region of one level, fixed while the level iterates so costs compare: the
@@ -246,7 +239,7 @@ double scale_of(const Linearisation& L, const DirectConfig& dc) {
       if (L.valid(i) > 0.0f) abs_r.push_back(std::abs(L.r(i)));
     }
   }
-  return std::max(dc.min_scale, robust_scale(abs_r));
+  return std::max(dc.min_scale, robust_sigma(abs_r));
 }
 
 // sum mult rho(r / scale) scale^2 over the valid pixels.
@@ -776,3 +769,14 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
 }
 
 }  // namespace prenav::update::detail
+
+namespace prenav::update {
+
+double robust_sigma(std::vector<double>& abs_values) {
+  if (abs_values.empty()) return 0.0;
+  const auto mid = abs_values.begin() + static_cast<std::ptrdiff_t>(abs_values.size() / 2);
+  std::nth_element(abs_values.begin(), mid, abs_values.end());
+  return 1.4826 * *mid;
+}
+
+}  // namespace prenav::update

@@ -5,6 +5,7 @@
 #include <prenav/geo/units.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/update/image_update.hpp>
+#include <prenav/update/robust_scale.hpp>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -13,6 +14,7 @@
 #include <cmath>
 #include <memory>
 #include <random>
+#include <vector>
 
 using prenav::geo::kDegToRad;
 
@@ -223,6 +225,39 @@ INSTANTIATE_TEST_SUITE_P(
                       SensitivityCase{"boresight_z", geo::cx::kBoresight + 2, 0.2 * kDegToRad},
                       SensitivityCase{"model_scale", geo::cx::kModelScale, 0.01}),
     [](const ::testing::TestParamInfo<SensitivityCase>& i) { return std::string(i.param.name); });
+
+// Issue 21: the Huber scale taken as 0.6745 MAD instead of 1.4826 MAD was caught only by the
+// R calibration and the image-consistency tests. The scale (robust_sigma, used by the direct
+// search for its weights and its R) must estimate the sigma of Gaussian residuals. For n
+// draws of N(0, sigma^2) the median of |x| is asymptotically normal about
+// Phi^-1(0.75) sigma = 0.6745 sigma with standard deviation 1 / (2 g sqrt(n)), g = 2 phi(0.6745)
+// / sigma the density of |x| there; times 1.4826 that is 1.166 sigma / sqrt(n), 0.0117 sigma at
+// n = 10^4. Bound: 5 of those (0.058 sigma). 0.6745 MAD gives 0.455 sigma.
+// With 10 % of the residuals gross (50 sigma: clouds, parts the model lacks), the median of
+// |x| moves to where 0.9 P(|g| < m) = 1/2: m = Phi^-1(7/9) sigma = 0.7647 sigma, so 1.4826 MAD
+// = 1.1338 sigma; its standard deviation 1.4826 / (2 * 0.9 * 2 phi(0.7647) sqrt(n)) = 1.383
+// sigma / sqrt(n) = 0.0138 sigma, bound 5 of those. (A plain standard deviation would be
+// 15.8 sigma.)
+TEST(DirectSearchScale, RobustSigmaIsTheGaussianSigmaOfTheResiduals) {
+  constexpr int n = 10000;
+  for (const double sigma : {0.7, 3.0, 12.0}) {  // 8-bit levels
+    std::mt19937_64 rng(20210 + static_cast<std::uint64_t>(sigma * 10.0));
+    std::normal_distribution<double> g(0.0, sigma);
+    std::vector<double> abs_r(n), contaminated(n);
+    for (int i = 0; i < n; ++i) {
+      abs_r[static_cast<std::size_t>(i)] = std::abs(g(rng));
+      const double x = g(rng);
+      contaminated[static_cast<std::size_t>(i)] = i % 10 == 0 ? 50.0 * sigma : std::abs(x);
+    }
+    EXPECT_NEAR(robust_sigma(abs_r), sigma, 5.0 * 1.166 * sigma / std::sqrt(n)) << sigma;
+    EXPECT_NEAR(robust_sigma(contaminated), 1.1338 * sigma, 5.0 * 1.383 * sigma / std::sqrt(n))
+        << sigma;
+  }
+  std::vector<double> none;
+  EXPECT_EQ(robust_sigma(none), 0.0);
+  std::vector<double> odd = {3.0, 1.0, 2.0};  // the median itself for an odd count
+  EXPECT_DOUBLE_EQ(robust_sigma(odd), 1.4826 * 2.0);
+}
 
 }  // namespace
 }  // namespace prenav::update
