@@ -205,6 +205,35 @@ TEST_F(HealthFixture, ReacquiresAfterKRejectionsWithAnInflatedPrior) {
   EXPECT_LT(res_reacq, res_plain);
 }
 
+// Issue 21 (the widened gate as lambda S instead of lambda (S - R) + R survived): while
+// re-acquiring, the gate widens the prior part of S only - the measurement's own noise R is
+// no less for the filter being lost. With R = H P H^T (= A) the three candidate matrices are
+// multiples of one another, so the NIS through each follows from the NIS n through S = 2A
+// exactly, whatever the innovation's direction: lambda (S - R) + R = 5A gives 2n/5 (lambda =
+// 4), lambda S = 8A gives 2n/8, lambda (S - R) = 4A gives 2n/4. Against the 22.46 gate:
+// n = 70 is refused (28; lambda S would admit it at 17.5) and n = 50 admitted (20; without
+// its + R the gate would refuse it at 25).
+TEST_F(HealthFixture, WidenedGateInflatesThePriorPartOfSOnly) {
+  IntegrityConfig c;
+  c.reacquire_after = 3;
+  c.reacquire_inflation = 4.0;
+  IntegrityMonitor m(c);
+  for (int i = 0; i < 3; ++i) m.record(UpdateHealth::kNoTarget);
+  ASSERT_TRUE(m.reacquiring());
+  ASSERT_EQ(m.prior_inflation(), 4.0);
+  z_.R = filter_->measurement_covariance_prior();
+  z_.R = (0.5 * (z_.R + z_.R.transpose())).eval();
+  const Mat24 P = filter_->covariance();
+  UpdateResult r;
+  EXPECT_EQ(m.update(*filter_, at_nis(70.0, kDir), &r), UpdateHealth::kGated);
+  EXPECT_NEAR(r.nis, 70.0, 1e-6 * 70.0);
+  EXPECT_EQ(filter_->covariance(), P);  // refused: nothing inflated, nothing applied
+  ASSERT_EQ(m.prior_inflation(), 4.0);  // 4 rejections: still the first stage (until 2K)
+  EXPECT_EQ(m.update(*filter_, at_nis(50.0, kDir), &r), UpdateHealth::kAccepted);
+  EXPECT_TRUE(r.applied);
+  EXPECT_EQ(m.counts().reacquired, 1);
+}
+
 TEST_F(HealthFixture, NonPositiveDefiniteInnovationCovarianceIsGated) {
   IntegrityMonitor m(config_.integrity);
   geo::RelativePoseMeasurement z = z_;
