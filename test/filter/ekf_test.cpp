@@ -7,7 +7,9 @@
 #include <prenav/geo/units.hpp>
 #include <prenav/io/config.hpp>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -323,6 +325,228 @@ TEST(FilterEkf, PoseBiasConsiderStaysStationaryAndItsCrossCovarianceDecays) {
   const Eigen::Matrix<double, 24, 6> Xc =
       g.consider_cross_covariance().middleCols<6>(cx::kPoseBias);
   EXPECT_LT((X - decay * Xc).norm(), 1e-9 * Xc.norm());
+}
+
+}  // namespace
+}  // namespace prenav::filter
+
+namespace prenav::filter {
+namespace {
+
+// Issue 21 (inflate_covariance scaling the consider cross-covariance by lambda survived): the
+// re-acquisition's P -> lambda P declares the state less certain and leaves what is known of
+// the consider parameters (P_cc) as it is. The augmented covariance is then that of the state
+// scaled by sqrt(lambda): [lambda P, sqrt(lambda) X; sqrt(lambda) X^T, C]. So (1) every
+// correlation coefficient between a state and a consider parameter, X_ij / sqrt(P_ii C_jj), is
+// unchanged (sqrt(9) = 3 is exact: equal to rounding, 1e-12), and (2) the joint matrix stays
+// positive semi-definite. Scaling X by lambda multiplies the correlations by sqrt(lambda) and
+// makes the Schur complement lambda (P - lambda X C^-1 X^T) indefinite whenever the largest
+// canonical correlation between the state and the consider parameters exceeds 1 / sqrt(lambda)
+// (asserted below: an update by a pose measurement biased by the consider pose bias makes it
+// large).
+TEST(FilterEkf, InflationKeepsTheCorrelationsWithTheConsiderParameters) {
+  Fixture fx;
+  fx.config.consider.boresight_sigma_rad = 0.05 * kDegToRad;
+  fx.config.consider.pose_bias_sigma << 0.3, 0.3, 0.5, 0.01, 0.01, 0.01;
+  RelativeNavFilter f(fx.config, fx.x0());
+  const double dt = fx.config.imu.sample_interval_s;
+  for (int k = 1; k <= 100; ++k) f.propagate(dynamics::ideal_imu(*fx.wing, k * dt, dt));
+  geo::RelativePoseMeasurement z;
+  z.pose = f.predicted_measurement();
+  z.R = (Vec6() << 0.04, 0.04, 0.25, 1e-5, 1e-5, 1e-5).finished().asDiagonal();
+  z.B = geo::Mat6xC::Zero();
+  z.B.block<6, 6>(0, cx::kPoseBias) = geo::Mat6::Identity();
+  z.B.block<3, 3>(3, cx::kBoresight) = geo::Mat3::Identity();
+  ASSERT_TRUE(f.update(z).applied);
+  const Mat24 P = f.covariance();
+  const Mat24xC X = f.consider_cross_covariance();
+  const MatC C = f.consider_covariance();
+  // The correlation scale of each block (the consider parameters with zero variance - none
+  // configured - would have no correlation to keep).
+  const auto correlation = [](const Mat24& P_, const Mat24xC& X_, const MatC& C_) {
+    Mat24xC rho = Mat24xC::Zero();
+    for (int i = 0; i < kStateDim; ++i) {
+      for (int j = 0; j < kConsiderDim; ++j) {
+        if (C_(j, j) > 0.0) rho(i, j) = X_(i, j) / std::sqrt(P_(i, i) * C_(j, j));
+      }
+    }
+    return rho;
+  };
+  const Mat24xC rho0 = correlation(P, X, C);
+  // The largest canonical correlation: the largest singular value of L_P^-1 X L_C^-T over the
+  // consider parameters that have a variance (boresight and pose bias here).
+  {
+    constexpr int kUsed = 9;
+    Eigen::Matrix<double, kStateDim, kUsed> Xu;
+    Eigen::Matrix<double, kUsed, kUsed> Cu;
+    const int used[kUsed] = {cx::kBoresight,     cx::kBoresight + 1, cx::kBoresight + 2,
+                             cx::kPoseBias,      cx::kPoseBias + 1,  cx::kPoseBias + 2,
+                             cx::kPoseBias + 3,  cx::kPoseBias + 4,  cx::kPoseBias + 5};
+    for (int a = 0; a < kUsed; ++a) {
+      Xu.col(a) = X.col(used[a]);
+      for (int b = 0; b < kUsed; ++b) Cu(a, b) = C(used[a], used[b]);
+    }
+    const Eigen::LLT<Mat24> lp(P);
+    const Eigen::LLT<Eigen::Matrix<double, kUsed, kUsed>> lc(Cu);
+    ASSERT_EQ(lp.info(), Eigen::Success);
+    ASSERT_EQ(lc.info(), Eigen::Success);
+    const Eigen::Matrix<double, kStateDim, kUsed> W =
+        lc.matrixL().solve(lp.matrixL().solve(Xu).transpose()).transpose();
+    const double canonical = Eigen::JacobiSVD<Eigen::MatrixXd>(W).singularValues()(0);
+    ASSERT_GT(canonical, 1.0 / 3.0) << "lambda = 9 would not tell sqrt(lambda) from lambda";
+    ASSERT_LT(canonical, 1.0);
+  }
+  constexpr double kLambda = 9.0;
+  f.inflate_covariance(kLambda);
+  EXPECT_EQ(f.covariance(), kLambda * P);
+  EXPECT_EQ(f.consider_covariance(), C);
+  const Mat24xC rho1 = correlation(f.covariance(), f.consider_cross_covariance(), C);
+  EXPECT_LT((rho1 - rho0).cwiseAbs().maxCoeff(), 1e-12)
+      << "largest |rho| " << rho0.cwiseAbs().maxCoeff();
+  // The joint covariance on its correlation scale: positive semi-definite (its smallest
+  // eigenvalue at most rounding below zero).
+  using MatJ = Eigen::Matrix<double, kStateDim + kConsiderDim, kStateDim + kConsiderDim>;
+  MatJ J = MatJ::Zero();
+  J.topLeftCorner<kStateDim, kStateDim>() = f.covariance();
+  J.topRightCorner<kStateDim, kConsiderDim>() = f.consider_cross_covariance();
+  J.bottomLeftCorner<kConsiderDim, kStateDim>() = f.consider_cross_covariance().transpose();
+  J.bottomRightCorner<kConsiderDim, kConsiderDim>() = C;
+  Eigen::Matrix<double, kStateDim + kConsiderDim, 1> s = J.diagonal();
+  for (int i = 0; i < s.size(); ++i) s(i) = s(i) > 0.0 ? 1.0 / std::sqrt(s(i)) : 1.0;
+  const MatJ Jc = s.asDiagonal() * J * s.asDiagonal();
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<MatJ>(Jc).eigenvalues().minCoeff(), -1e-9);
+}
+
+}  // namespace
+}  // namespace prenav::filter
+
+namespace prenav::filter {
+namespace {
+
+// The Schmidt-Kalman (consider) update against its closed form. With the augmented
+// covariance [P X; X^T C] and the measurement z = H x + B c + v, the state's optimal gain is
+// K = (P H^T + X B^T) S^-1, S = H P H^T + H X B^T + B X^T H^T + B C B^T + R, and for that gain
+// the augmented Joseph form (consider rows of K zero) equals
+//   P+ = P - K S K^T,   X+ = X - K (H X + B C),   C+ = C.
+// The second update is checked, so X is not zero before it (the first one made it). The two
+// computations differ by round-off: 1e-8 on the correlation scale, as for the plain update
+// above. A sign slip in either cross term of the Joseph form changes P+ or X+ by K B X^T or
+// K B C, of the order of the posterior itself.
+TEST(FilterEkf, ConsiderUpdateIsTheSchmidtKalmanPosterior) {
+  Fixture fx;
+  fx.config.consider.boresight_sigma_rad = 0.05 * kDegToRad;
+  fx.config.consider.pose_bias_sigma << 0.1, 0.1, 0.2, 0.005, 0.005, 0.005;
+  RelativeNavFilter f(fx.config, fx.x0());
+  const double dt = fx.config.imu.sample_interval_s;
+  geo::RelativePoseMeasurement z;
+  z.R = (Vec6() << 0.04, 0.04, 0.25, 1e-5, 1e-5, 1e-5).finished().asDiagonal();
+  z.B = geo::Mat6xC::Zero();
+  z.B.block<6, 6>(0, cx::kPoseBias) = geo::Mat6::Identity();
+  z.B.block<3, 3>(3, cx::kBoresight) = 0.8 * geo::Mat3::Identity();
+  z.B(0, cx::kBoresight + 1) = 12.0;  // a pointing error moves the far target sideways
+  int k = 0;
+  for (int update = 0; update < 2; ++update) {
+    for (const int end = k + 50; k < end;) {
+      ++k;
+      f.propagate(dynamics::ideal_imu(*fx.wing, k * dt, dt));
+    }
+    f.propagate_covariance();
+    if (update == 0) {
+      z.pose = f.predicted_measurement();
+      ASSERT_TRUE(f.update(z).applied);
+    }
+  }
+  const Mat24 P = f.covariance();
+  const Mat24xC X = f.consider_cross_covariance();
+  const MatC C = f.consider_covariance();
+  ASSERT_GT(X.norm(), 0.0);
+  const Mat6x24 H = f.H();
+  const Mat6 S = H * P * H.transpose() + H * X * z.B.transpose() +
+                 z.B * X.transpose() * H.transpose() + z.B * C * z.B.transpose() + z.R;
+  const Mat24x6 K = (P * H.transpose() + X * z.B.transpose()) * S.inverse();
+  const Mat24 P_expected = P - K * S * K.transpose();
+  const Mat24xC X_expected = X - K * (H * X + z.B * C);
+  z.pose = f.predicted_measurement();  // zero innovation: no reset, the posterior alone
+  ASSERT_TRUE(f.update(z).applied);
+  const Vec24 d = P_expected.diagonal().cwiseSqrt();
+  const Mat24 Dinv = d.cwiseInverse().asDiagonal();
+  EXPECT_LT((Dinv * (f.covariance() - P_expected) * Dinv).cwiseAbs().maxCoeff(), 1e-8);
+  double x_err = 0.0;
+  for (int i = 0; i < kStateDim; ++i) {
+    for (int j = 0; j < kConsiderDim; ++j) {
+      if (C(j, j) > 0.0) {
+        x_err = std::max(x_err, std::abs(f.consider_cross_covariance()(i, j) - X_expected(i, j)) /
+                                    std::sqrt(P_expected(i, i) * C(j, j)));
+      }
+    }
+  }
+  EXPECT_LT(x_err, 1e-8);
+  EXPECT_EQ(f.consider_covariance(), C);
+  // The update did something: the relative pose's covariance shrank.
+  EXPECT_LT((H * f.covariance() * H.transpose()).trace(), 0.9 * (H * P * H.transpose()).trace());
+}
+
+}  // namespace
+}  // namespace prenav::filter
+
+namespace prenav::filter {
+namespace {
+
+// The consider cross-covariance propagates with the state's transition and the consider
+// parameters' own decay: X+ = Phi X D (D = exp(-T / tau) for the pose bias, 1 for the
+// constant boresight). Phi from error_dynamics with the truth's mean specific force in NED,
+// as in CovarianceStepUsesTheMeanSpecificForceInNed (1e-6 on the correlation scale there);
+// the same bound here. X without Phi (X D) leaves the position rows without the velocity
+// rows' drift over the 1 s period and the attitude coupling: O(1) on that scale.
+TEST(FilterEkf, ConsiderCrossCovariancePropagatesWithTheTransitionMatrix) {
+  Fixture fx;
+  fx.config.filter_rate_hz = 1.0;
+  fx.config.consider.boresight_sigma_rad = 0.05 * kDegToRad;
+  fx.config.consider.pose_bias_sigma << 0.1, 0.1, 0.2, 0.005, 0.005, 0.005;
+  RelativeNavFilter f(fx.config, fx.x0());
+  const double dt = fx.config.imu.sample_interval_s;
+  const int n = static_cast<int>(std::ceil((1.0 - 1e-6) / dt));
+  for (int k = 1; k <= n; ++k) f.propagate(dynamics::ideal_imu(*fx.wing, k * dt, dt));
+  ASSERT_NEAR(f.covariance_time_s(), f.nominal().wing.t_s, 1e-9);
+  geo::RelativePoseMeasurement z;
+  z.pose = f.predicted_measurement();
+  z.R = (Vec6() << 0.04, 0.04, 0.25, 1e-5, 1e-5, 1e-5).finished().asDiagonal();
+  z.B = geo::Mat6xC::Zero();
+  z.B.block<6, 6>(0, cx::kPoseBias) = geo::Mat6::Identity();
+  z.B.block<3, 3>(3, cx::kBoresight) = geo::Mat3::Identity();
+  ASSERT_TRUE(f.update(z).applied);
+  const Mat24xC X0 = f.consider_cross_covariance();
+  const MatC C = f.consider_covariance();
+  const double t0 = f.covariance_time_s();
+  const geo::Lla lla = geo::ecef_to_lla(fx.wing->at(t0).p_eb_e);
+  const Mat3 C_e_n = geo::C_e_n(lla.lat_rad, lla.lon_rad);
+  Vec3 dv_n = Vec3::Zero();
+  for (int k = n + 1; k <= 2 * n; ++k) {
+    const ins::ImuSample s = dynamics::ideal_imu(*fx.wing, k * dt, dt);
+    dv_n += C_e_n * (fx.wing->at((k - 1) * dt).C_b_e * s.dv_ib_b);
+    f.propagate(s);
+  }
+  ASSERT_NEAR(f.covariance_time_s(), f.nominal().wing.t_s, 1e-9);  // the step was taken
+  const double T = f.covariance_time_s() - t0;
+  Mat24 F;
+  Mat24x18 G;
+  error_dynamics(f.nominal(), dv_n / (n * dt), fx.config, F, G);
+  Mat24 Phi, Qd;
+  van_loan(F, G, fx.config.noise_psd(), T, Phi, Qd);
+  VecC D = VecC::Ones();
+  D.segment<6>(cx::kPoseBias).setConstant(std::exp(-T / fx.config.consider.pose_bias_tau_s));
+  const Mat24xC expected = Phi * X0 * D.asDiagonal();
+  const Mat24& P = f.covariance();
+  double err = 0.0;
+  for (int i = 0; i < kStateDim; ++i) {
+    for (int j = 0; j < kConsiderDim; ++j) {
+      if (C(j, j) > 0.0) {
+        err = std::max(err, std::abs(f.consider_cross_covariance()(i, j) - expected(i, j)) /
+                                std::sqrt(P(i, i) * C(j, j)));
+      }
+    }
+  }
+  EXPECT_LT(err, 1e-6);
 }
 
 }  // namespace
