@@ -136,6 +136,43 @@ TEST(MavlinkOdometry, ReceiverFromTankerIsTheInversePoseWithItsCovariance) {
   EXPECT_FLOAT_EQ(m.vx, -0.5f);
 }
 
+// Issue 21: the NED variant (ParentAxes::kLocalNed) publishes the pose, its covariance and the
+// velocity in the NED frame at the receiver: the covariance is cov_n's (of [dp_n; dphi_n])
+// through the Euler angles of exp([dphi x]) C_L_n, and the relative velocity is v_LW_W
+// rotated into n by C_W_n = C_L_n C_L_W^T, its covariance C_W_n cov_v C_W_n^T. The fixture's
+// cov_n is 2 cov_W and its C_L_n far from C_L_W (0.9 rad of yaw apart), so neither the body-axes
+// covariance nor the unrotated velocity passes. Float storage: 1e-6 relative.
+TEST(MavlinkOdometry, LocalNedPublishesTheNedCovarianceAndVelocity) {
+  const Solution s = solution();
+  const MavlinkOdometry n =
+      to_mavlink_odometry(s, OdometrySubject::kTankerFromReceiver, ParentAxes::kLocalNed);
+  const Mat6 J = numeric_jacobian([&](const Vec6& d) {
+    return pose_vector(s.relative.p_LW_n_m + d.head<3>(),
+                       geo::exp_so3(d.tail<3>()) * s.relative.C_L_n);
+  });
+  const Mat6 expected = J * s.relative.cov_n * J.transpose();
+  for (int i = 0; i < 6; ++i) {
+    for (int j = i; j < 6; ++j) {
+      EXPECT_NEAR(n.pose_covariance[static_cast<std::size_t>(triangle_index(i, j))], expected(i, j),
+                  1e-6 * expected.cwiseAbs().maxCoeff())
+          << "(" << i << ", " << j << ")";
+    }
+  }
+  const Mat3 C_W_n = s.relative.C_L_n * s.relative.C_L_W.transpose();
+  const Vec3 v = C_W_n * s.v_LW_W_m_per_s;
+  const Mat3 cov_v = C_W_n * s.cov_v_LW_W * C_W_n.transpose();
+  EXPECT_NEAR(n.vx, v.x(), 1e-6);
+  EXPECT_NEAR(n.vy, v.y(), 1e-6);
+  EXPECT_NEAR(n.vz, v.z(), 1e-6);
+  for (int i = 0; i < 3; ++i) {
+    for (int j = i; j < 3; ++j) {
+      EXPECT_NEAR(n.velocity_covariance[static_cast<std::size_t>(triangle_index(i, j))],
+                  cov_v(i, j), 1e-6 * cov_v.cwiseAbs().maxCoeff())
+          << "(" << i << ", " << j << ")";
+    }
+  }
+}
+
 TEST(MavlinkOdometry, QualityFollowsHealth) {
   Solution s = solution();
   EXPECT_EQ(odometry_quality(s, 3.0), 100);
