@@ -54,7 +54,7 @@ PY
     failing=""
   else
     ctest --test-dir "$build" -j2 -E "$SLOW" > "$tmp/test.log" 2>&1
-    failing="$(grep -E '^\s+[0-9]+ - ' "$tmp/test.log" | grep -v Skipped | sed 's/^ *[0-9]* - //; s/ (.*//' | head -3 | paste -sd ',' -)"
+    failing="$(grep -E '^\s+[0-9]+ - ' "$tmp/test.log" | grep -v -E 'Skipped|Disabled' | sed 's/^ *[0-9]* - //; s/ (.*//' | head -3 | paste -sd ',' -)"
     if [ -n "$failing" ]; then result="killed"; else result="**survived**"; survivors=$((survivors + 1)); fi
   fi
   echo "| $id | $what | $result ($(($(date +%s) - start)) s) | $failing |" >> "$report"
