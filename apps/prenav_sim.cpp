@@ -157,6 +157,23 @@ void print_summary(const json& s) {
                  i["image_dropout_recovery_s"].get<double>());
     }
   }
+  if (s.contains("protection") && s["protection"].value("epochs", 0) > 0) {
+    const nlohmann::json& p = s["protection"];
+    fmt::print(
+        "  protection levels ({} epochs): hazardously misleading {} (error beyond PL, no alert), "
+        "largest error/PL {:.2f}; available {:.1f}% (no alert), false alerts {:.1f}%\n",
+        p["epochs"].get<long>(), p["hmi_epochs"].get<long>(),
+        p["max_error_over_pl_without_alert"].get<double>(),
+        100.0 * p["availability"].get<double>(), 100.0 * p["false_alert_fraction"].get<double>());
+    const nlohmann::json& f = p["time_to_first_accepted_frame"];
+    fmt::print("  first accepted frame: {} of {} runs{}\n",
+               f["runs_with_an_accepted_frame"].get<int>(),
+               f["runs_with_an_accepted_frame"].get<int>() + f["runs_never_accepted"].get<int>(),
+               f["median_s"].is_number()
+                   ? fmt::format(", median {:.1f} s, latest {:.1f} s", f["median_s"].get<double>(),
+                                 f["max_s"].get<double>())
+                   : std::string());
+  }
   fmt::print("  wall {:.1f} s\n", s["wall_s"].get<double>());
 }
 

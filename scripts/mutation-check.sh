@@ -14,7 +14,7 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${1:-$root/build}"
 shift || true
 only=("$@")
-SLOW='monte_carlo_test|faults_test|parity|python_bindings|consumer_find_package|slurm'
+SLOW='monte_carlo_test|faults_test|ImageRunIsTheSame|python_bindings|consumer_find_package|slurm'
 report="$build/mutation-report.md"
 tmp="$(mktemp -d)"
 current=""

@@ -136,7 +136,6 @@ UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
   // failing the update is the EKF update (2.18). result's innovation, S and NIS are the
   // prior's (the gate's, evaluate()).
   const NominalState x_prior = x_;
-  const Mat24 P_prior = P_;
   Vec24 dx = Vec24::Zero();
   Mat6x24 Hx = measurement_jacobian(x_prior, config_.camera);
   Mat6x24 HP;
@@ -198,7 +197,10 @@ UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
   KR.noalias() = K * z.R;
   P_.noalias() += KR * K.transpose();
   enforce_covariance();
-  update_separations(IKH, P_prior);
+  // The newest fault hypothesis: a fault f in z moves the state by K f, and the gate saw it
+  // in the prior's metric S: with f = S^(1/2) u, the map of unit-metric faults is K S^(1/2).
+  const Eigen::LLT<Mat6> S_llt(result.S);
+  if (S_llt.info() == Eigen::Success) update_separations(IKH, K * S_llt.matrixL().toDenseMatrix());
 
   // Feedback and reset: the estimated error goes into the nominal and the error state's mean
   // returns to zero. The reset's Jacobian is I to first order (for psi it is
@@ -258,24 +260,16 @@ void RelativeNavFilter::inflate_covariance(double factor) {
   for (int k = 0; k < n_separations_; ++k) L_sep_[static_cast<std::size_t>(k)] *= std::sqrt(factor);
 }
 
-void RelativeNavFilter::update_separations(const Mat24& IKH, const Mat24& P_prior) {
+void RelativeNavFilter::update_separations(const Mat24& IKH, const Mat24x6& L_new) {
   // Older hypotheses: both solutions applied this measurement.
   for (int k = 0; k < n_separations_; ++k) {
     const Mat24x6 L = L_sep_[static_cast<std::size_t>(k)];
     L_sep_[static_cast<std::size_t>(k)].noalias() = IKH * L;
   }
-  // The new one: P- - P+ (= K S K^T with the Schmidt gain), of rank 6 (the measurement's),
-  // factored through its six largest eigenpairs; round-off's negative ones are dropped.
-  const Mat24 D = 0.5 * (P_prior - P_ + (P_prior - P_).transpose());
-  const Eigen::SelfAdjointEigenSolver<Mat24> eig(D);
-  if (eig.info() != Eigen::Success) return;
   for (int k = std::min(n_separations_, kMaxFaultHypotheses - 1); k > 0; --k) {
     L_sep_[static_cast<std::size_t>(k)] = L_sep_[static_cast<std::size_t>(k - 1)];
   }
-  for (int j = 0; j < kMeasDim; ++j) {
-    const int i = kStateDim - 1 - j;  // eigenvalues ascending: the largest last
-    L_sep_[0].col(j) = eig.eigenvectors().col(i) * std::sqrt(std::max(0.0, eig.eigenvalues()(i)));
-  }
+  L_sep_[0] = L_new;
   n_separations_ = std::min(n_separations_ + 1, kMaxFaultHypotheses);
 }
 

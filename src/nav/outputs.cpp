@@ -73,15 +73,14 @@ std::array<float, 21> upper_triangle(const geo::Mat6& M) {
 
 }  // namespace
 
-std::int8_t odometry_quality(const Solution& s, double vision_timeout_s) {
+std::int8_t odometry_quality(const Solution& s, double /*vision_timeout_s*/) {
   const Health& h = s.health;
-  if (!h.covariance_finite) return -1;
+  const Integrity& in = s.integrity;
+  if (!h.covariance_finite || !in.pl.finite()) return -1;
   if (h.last_accepted_t_s < 0.0) return 0;
-  if (h.vision_ok) {
-    return static_cast<std::int8_t>(std::max(50, 100 - 10 * h.consecutive_rejections));
-  }
-  const double q = 50.0 * std::exp2(-h.vision_degraded_s / vision_timeout_s);
-  return static_cast<std::int8_t>(std::clamp(static_cast<int>(q), 1, 50));
+  if (in.alert || !(in.alert_limit_m > 0.0)) return 1;
+  const double margin = 1.0 - in.pl.radial_m / in.alert_limit_m;  // in (0, 1]: no alert
+  return static_cast<std::int8_t>(std::clamp(static_cast<int>(std::lround(100.0 * margin)), 2, 100));
 }
 
 MavlinkOdometry to_mavlink_odometry(const Solution& s, OdometrySubject subject, ParentAxes axes,

@@ -249,7 +249,14 @@ py::dict solution_dict(const prenav::nav::Solution& s) {
                   "C_L_n"_a = s.relative.C_L_n, "cov_n"_a = s.relative.cov_n,
                   "s_c_m"_a = s.camera.s_c, "C_L_c"_a = s.camera.C_L_c, "cov_c"_a = s.cov_camera,
                   "v_L_L_m_per_s"_a = s.v_L_L_m_per_s, "v_LW_W_m_per_s"_a = s.v_LW_W_m_per_s,
-                  "health"_a = health);
+                  "health"_a = health,
+                  "integrity"_a = py::dict(
+                      "pl_W_m"_a = s.integrity.pl.position_W_m,
+                      "pl_radial_m"_a = s.integrity.pl.radial_m,
+                      "pl_attitude_deg"_a = s.integrity.pl.attitude_W_deg,
+                      "phase"_a = prenav::io::name_of(prenav::nav::kPhaseNames, s.integrity.phase),
+                      "alert_limit_m"_a = s.integrity.alert_limit_m,
+                      "alert"_a = s.integrity.alert));
 }
 
 class Navigator {
@@ -300,6 +307,11 @@ class Navigator {
   py::dict solution(bool covariance_now) {
     return solution_dict(nav_->solution(covariance_now ? prenav::nav::CovarianceAt::kNow
                                                        : prenav::nav::CovarianceAt::kLastStep));
+  }
+  void set_phase(const std::string& phase) {
+    const auto p = prenav::io::value_of(prenav::nav::kPhaseNames, phase);
+    if (!p) throw py::value_error("set_phase: phase must be 'precontact' or 'contact', got '" + phase + "'");
+    nav_->set_phase(*p);
   }
 
  private:
@@ -544,7 +556,8 @@ PYBIND11_MODULE(_prenav, m) {
            "a 2-D uint8 frame of the camera's size (nothing else is converted)")
       .def("feed", &Navigator::feed, "event"_a, "dataset"_a)
       .def("flush", &Navigator::flush)
-      .def("solution", &Navigator::solution, "covariance_now"_a = false);
+      .def("solution", &Navigator::solution, "covariance_now"_a = false)
+      .def("set_phase", &Navigator::set_phase, "phase"_a);
   py::class_<Renderer>(m, "Renderer", "The batch renderer of a model (render/batch_renderer.hpp)")
       .def(py::init<const std::string&, const py::dict&, int, int>(), "model_path"_a, "camera"_a,
            "downscale"_a = 1, "max_tiles"_a = 64)

@@ -313,7 +313,9 @@ class Offset final : public FrameMeasurer {
 };
 
 TEST(Navigator, KRejectionsReacquireWithAWiderPriorAndBumpTheResetCounter) {
-  const NavigatorConfig c = testing::config(WorkerMode::kSynchronous);
+  NavigatorConfig c = testing::config(WorkerMode::kSynchronous);
+  // An alert limit no protection level of this rig reaches: the alert below is the loss's.
+  c.alert_limits.precontact_m = 1e5;
   const int K = c.filter.integrity.reacquire_after;
   const double lambda = c.filter.integrity.reacquire_inflation;
   std::vector<geo::Mat6> priors;
@@ -344,6 +346,10 @@ TEST(Navigator, KRejectionsReacquireWithAWiderPriorAndBumpTheResetCounter) {
   EXPECT_TRUE(nav.health().reacquiring);
   EXPECT_EQ(nav.health().consecutive_rejections, K);
   EXPECT_EQ(nav.health().counts.reacquisitions, 1);
+  // Lost: the integrity alert is raised within the frame that makes it so, whatever the PL.
+  const Solution lost = nav.solution();
+  EXPECT_LT(lost.integrity.pl.radial_m, lost.integrity.alert_limit_m);
+  EXPECT_TRUE(lost.integrity.alert);
   // 5 s since the last accepted frame, more than the 3 s vision timeout.
   EXPECT_FALSE(nav.solution().health.vision_ok);
   EXPECT_DOUBLE_EQ(nav.solution().health.vision_degraded_s, K - c.vision_timeout_s);
@@ -379,6 +385,8 @@ TEST(Navigator, KRejectionsReacquireWithAWiderPriorAndBumpTheResetCounter) {
   EXPECT_FALSE(nav.health().reacquiring);
   EXPECT_EQ(to_mavlink_odometry(nav.solution(), OdometrySubject::kTankerFromReceiver).reset_counter,
             1);
+  // Found again: the alert follows the protection level alone.
+  EXPECT_FALSE(nav.solution().integrity.alert);
   EXPECT_TRUE(nav.solution().health.vision_ok);
 }
 

@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <functional>
+#include <limits>
 
 namespace prenav::nav {
 namespace {
@@ -40,6 +41,11 @@ Solution solution() {
   s.health.last_accepted_t_s = 12.0;
   s.health.vision_ok = true;
   s.health.reacquisitions = 258;  // wraps at 256
+  s.integrity.pl.position_W_m = Vec3(0.3, 0.2, 0.4);
+  s.integrity.pl.radial_m = 0.6;
+  s.integrity.pl.attitude_W_deg = Vec3(0.5, 0.5, 0.5);
+  s.integrity.alert_limit_m = 3.0;
+  s.integrity.alert = false;
   return s;
 }
 
@@ -106,7 +112,7 @@ TEST(MavlinkOdometry, TankerFromReceiverFollowsTheMessageDefinition) {
   for (float c : m.pose_covariance) EXPECT_TRUE(std::isfinite(c));
   EXPECT_EQ(m.reset_counter, 2);   // 258 mod 256
   EXPECT_EQ(m.estimator_type, 3);  // MAV_ESTIMATOR_TYPE_VIO: an INS aided by a camera
-  EXPECT_EQ(m.quality, 100);       // vision good, no rejection
+  EXPECT_EQ(m.quality, 80);        // 100 (1 - PL 0.6 m / AL 3 m)
   // NED axes: the pose resolved in the NED frame at the receiver.
   const MavlinkOdometry n =
       to_mavlink_odometry(s, OdometrySubject::kTankerFromReceiver, ParentAxes::kLocalNed);
@@ -180,20 +186,27 @@ TEST(MavlinkOdometry, LocalNedPublishesTheNedCovarianceAndVelocity) {
   }
 }
 
-TEST(MavlinkOdometry, QualityFollowsHealth) {
+// Quality is the share of the alert limit that the protection level leaves free.
+TEST(MavlinkOdometry, QualityFollowsTheProtectionLevelAndTheAlert) {
   Solution s = solution();
-  EXPECT_EQ(odometry_quality(s, 3.0), 100);
-  s.health.consecutive_rejections = 2;
-  EXPECT_EQ(odometry_quality(s, 3.0), 80);
-  s.health.consecutive_rejections = 9;
-  EXPECT_EQ(odometry_quality(s, 3.0), 50);
-  s.health.vision_ok = false;
-  s.health.vision_degraded_s = 3.0;  // one timeout: half of 50
+  s.integrity.alert_limit_m = 3.0;
+  s.integrity.alert = false;
+  s.integrity.pl.radial_m = 0.75;
+  s.integrity.pl.attitude_W_deg.setConstant(1.0);
+  EXPECT_EQ(odometry_quality(s, 3.0), 75);  // 100 (1 - 0.75 / 3)
+  s.integrity.pl.radial_m = 2.25;
   EXPECT_EQ(odometry_quality(s, 3.0), 25);
-  s.health.vision_degraded_s = 1000.0;
+  s.integrity.pl.radial_m = 2.999;
+  EXPECT_EQ(odometry_quality(s, 3.0), 2);  // no alert: never the worst
+  s.integrity.pl.radial_m = 3.5;
+  s.integrity.alert = true;
   EXPECT_EQ(odometry_quality(s, 3.0), 1);  // the worst, but not failed
   s.health.last_accepted_t_s = -1.0;
   EXPECT_EQ(odometry_quality(s, 3.0), 0);  // no frame accepted yet: unknown
+  s.health.last_accepted_t_s = 1.0;
+  s.integrity.pl.radial_m = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(odometry_quality(s, 3.0), -1);  // no bound: failed
+  s.integrity.pl.radial_m = 1.0;
   s.health.covariance_finite = false;
   EXPECT_EQ(odometry_quality(s, 3.0), -1);  // failed
 }

@@ -74,6 +74,15 @@ class Bindings(unittest.TestCase):
         self.assertTrue(np.all(np.linalg.eigvalsh(s["cov_W"]) > 0.0))
         self.assertEqual(s["health"]["accepted"], 6)
         self.assertTrue(s["health"]["vision_ok"])
+        # Protection levels: each axis above its own 1-sigma times the fault-free quantile
+        # (5.76 at 1e-7 over six axes), the radial one their root sum of squares.
+        i = s["integrity"]
+        sigma = np.sqrt(np.diag(s["cov_W"]))
+        self.assertTrue(np.all(i["pl_W_m"] >= 5.76 * sigma[:3]))
+        self.assertAlmostEqual(i["pl_radial_m"], float(np.linalg.norm(i["pl_W_m"])), places=9)
+        self.assertEqual(i["phase"], "precontact")
+        self.assertEqual(i["alert_limit_m"], 3.0)
+        self.assertEqual(i["alert"], bool(i["pl_radial_m"] > 3.0))
 
     def test_renderer_atlas_tiles_are_single_renders(self):
         r = prenav.Renderer(os.path.join(ROOT, "assets", "kc135r.yaml"), CAMERA, max_tiles=4)

@@ -77,13 +77,13 @@ class RelativeNavFilter {
   Mat6x24 H() const;
 
   /// Fault hypotheses for the protection levels (filter/protection.hpp): for each of the
-  /// last kMaxFaultHypotheses applied measurements (newest first), a factor L of the
-  /// covariance of the separation between this solution and the one that would have left that
-  /// measurement out, L L^T = cov(x_hat - x_hat_without). At the update it is K S^(1/2)
-  /// (P- - P+ = K S K^T); it then follows the separation's own dynamics: L <- Phi L at each
-  /// covariance step (both solutions see the same IMU and process noise) and L <- (I - K H) L
-  /// at each later update (both apply the same measurement) - Joerger & Pervan's Kalman-filter
-  /// solution separation for a fault in one measurement.
+  /// last kMaxFaultHypotheses applied measurements (newest first), the map L from a fault of
+  /// that measurement, in the metric its NIS gate saw (f = S^(1/2) u), to the state now: the
+  /// worst fault with non-centrality lambda moves an axis a by sqrt(lambda) |(J L)_a|. At the
+  /// update L = K S^(1/2) (so L L^T = K S K^T = P- - P+ for the plain update); it then follows
+  /// the fault's own dynamics: L <- Phi L at each covariance step and L <- (I - K H) L at each
+  /// later update (a fault enters the estimate once and is then filtered like any error) -
+  /// Joerger & Pervan's fault-mode slope for a Kalman filter.
   static constexpr int kMaxFaultHypotheses = 4;
   int fault_hypotheses() const { return n_separations_; }
   const Mat24x6& separation_factor(int k) const { return L_sep_[static_cast<std::size_t>(k)]; }
@@ -142,7 +142,7 @@ class RelativeNavFilter {
   std::array<Mat24x6, kMaxFaultHypotheses> L_sep_{};
   int n_separations_ = 0;
   void enforce_covariance();
-  void update_separations(const Mat24& IKH, const Mat24& P_prior);
+  void update_separations(const Mat24& IKH, const Mat24x6& L_new);
 };
 
 }  // namespace prenav::filter

@@ -61,10 +61,12 @@ struct MavlinkOdometry {
   std::int8_t quality = 0;  // -1 failed, 0 unknown, 1 worst .. 100 best (odometry_quality)
 };
 
-/// The 0-100 quality of a solution's health: -1 when the covariance is not finite (the
-/// estimate is lost), 0 before any frame was accepted (unknown), else 100 while vision is good
-/// and no frame was refused, down by 10 per consecutive rejection (at least 50 while vision is
-/// good), and while vision is degraded 50 halving every vision_timeout_s, at least 1.
+/// The 0-100 quality of a solution from its protection level and alert limit (nav::Integrity):
+/// -1 when the covariance or the protection level is not finite (the estimate is lost), 0
+/// before any frame was accepted (unknown), 1 (the worst) while the integrity alert is raised
+/// (PL above the alert limit, or re-acquiring), else 100 (1 - PL_radial / AL) rounded, at
+/// least 2: the share of the alert limit the protection level leaves free.
+/// (vision_timeout_s is no longer used: the protection level grows by itself while unaided.)
 std::int8_t odometry_quality(const Solution& s, double vision_timeout_s);
 
 /// The solution as an ODOMETRY message. kTankerFromReceiver: frame_id MAV_FRAME_BODY_FRD (or

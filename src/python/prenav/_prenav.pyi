@@ -50,7 +50,10 @@ class Navigator:
     def flush(self) -> None: ...
     def solution(self, covariance_now: bool = False) -> Dict[str, Any]:
         """t_s, covariance_t_s, p_LW_W_m, C_L_W, cov_W (6x6), p_LW_n_m, C_L_n, cov_n, s_c_m,
-        C_L_c, cov_c, v_L_L_m_per_s, v_LW_W_m_per_s and health (a dict)."""
+        C_L_c, cov_c, v_L_L_m_per_s, v_LW_W_m_per_s, health (a dict) and integrity (a dict:
+        pl_W_m, pl_radial_m, pl_attitude_deg, phase, alert_limit_m, alert)."""
+    def set_phase(self, phase: str) -> None:
+        """'precontact' or 'contact': the alert limit of the integrity alert."""
 
 class Renderer:
     """The batch renderer of a model (render/batch_renderer.hpp)."""
