@@ -163,8 +163,8 @@ void print_summary(const json& s) {
         "  protection levels ({} epochs): hazardously misleading {} (error beyond PL, no alert), "
         "largest error/PL {:.2f}; available {:.1f}% (no alert), false alerts {:.1f}%\n",
         p["epochs"].get<long>(), p["hmi_epochs"].get<long>(),
-        p["max_error_over_pl_without_alert"].get<double>(),
-        100.0 * p["availability"].get<double>(), 100.0 * p["false_alert_fraction"].get<double>());
+        p["max_error_over_pl_without_alert"].get<double>(), 100.0 * p["availability"].get<double>(),
+        100.0 * p["false_alert_fraction"].get<double>());
     const nlohmann::json& f = p["time_to_first_accepted_frame"];
     fmt::print("  first accepted frame: {} of {} runs{}\n",
                f["runs_with_an_accepted_frame"].get<int>(),

@@ -125,11 +125,11 @@ typedef struct prenav_solution {
   int imu_gaps;
   /* Integrity (nav::Integrity, filter/protection.hpp): protection levels at the configured
    * risk per epoch (default 1e-7), the phase's radial alert limit and the alert. */
-  double pl_W_m[3];        /* along, lateral, vertical: receiver body x, y, z */
-  double pl_radial_m;      /* sqrt of the three squared */
+  double pl_W_m[3];   /* along, lateral, vertical: receiver body x, y, z */
+  double pl_radial_m; /* sqrt of the three squared */
   double pl_attitude_deg[3];
-  double alert_limit_m;    /* radial, of the phase set with prenav_set_phase */
-  int integrity_alert;     /* 1: PL above the alert limit, no bound, or lost: do not use */
+  double alert_limit_m; /* radial, of the phase set with prenav_set_phase */
+  int integrity_alert;  /* 1: PL above the alert limit, no bound, or lost: do not use */
 } prenav_solution;
 
 /* The formation phase flown (sets the alert limit). */

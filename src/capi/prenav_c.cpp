@@ -249,7 +249,8 @@ prenav_status prenav_set_phase(prenav_navigator* nav, int phase) {
   if (phase != PRENAV_PHASE_PRECONTACT && phase != PRENAV_PHASE_CONTACT) {
     return fail(PRENAV_ERROR_ARGUMENT,
                 "prenav_set_phase: phase must be PRENAV_PHASE_PRECONTACT or PRENAV_PHASE_CONTACT, "
-                "got " + std::to_string(phase));
+                "got " +
+                    std::to_string(phase));
   }
   nav->nav->set_phase(phase == PRENAV_PHASE_CONTACT ? prenav::nav::Phase::kContact
                                                     : prenav::nav::Phase::kPrecontact);

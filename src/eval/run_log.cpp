@@ -100,8 +100,8 @@ constexpr int kNumberColumns = 62;
 constexpr int kColumnCount = kNumberColumns + 2;
 // Layouts: 1 the first (no vision_ok, no meas_), 2 with them, 3 with the integrity columns.
 constexpr int kLayout = 3;
-constexpr int kMeasColumns = 19;       // vision_ok and meas_: from layout 2
-constexpr int kIntegrityColumns = 9;   // pl_ ... integrity_alert: from layout 3
+constexpr int kMeasColumns = 19;      // vision_ok and meas_: from layout 2
+constexpr int kIntegrityColumns = 9;  // pl_ ... integrity_alert: from layout 3
 constexpr int kFirstMeasColumn = kNumberColumns - kIntegrityColumns - kMeasColumns;
 constexpr int kFirstIntegrityColumn = kNumberColumns - kIntegrityColumns;
 

@@ -96,10 +96,11 @@ json protection_block(const std::vector<RunResult>& runs) {
     }
   }
   std::sort(first_accepted_s.begin(), first_accepted_s.end());
-  json first = {{"runs_with_an_accepted_frame", first_accepted_runs},
-                {"runs_never_accepted", never_accepted},
-                {"median_s", quantile_sorted(first_accepted_s, 0.5)},
-                {"max_s", first_accepted_s.empty() ? json(nullptr) : json(first_accepted_s.back())}};
+  json first = {
+      {"runs_with_an_accepted_frame", first_accepted_runs},
+      {"runs_never_accepted", never_accepted},
+      {"median_s", quantile_sorted(first_accepted_s, 0.5)},
+      {"max_s", first_accepted_s.empty() ? json(nullptr) : json(first_accepted_s.back())}};
   if (epochs == 0) {
     return {{"epochs", 0}, {"time_to_first_accepted_frame", first}};
   }

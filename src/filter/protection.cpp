@@ -1,6 +1,5 @@
-#include <prenav/filter/protection.hpp>
-
 #include <prenav/filter/ekf.hpp>
+#include <prenav/filter/protection.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -79,7 +78,8 @@ ProtectionModel::ProtectionModel(const ProtectionConfig& config, double gate_nis
   const double pk = p0 / n;
   k0_ = two_sided_normal_k(config.fault_hypotheses > 0 ? p0 : 2.0 * p0);
   kf_ = two_sided_normal_k(pk);
-  lambda_md_ = noncentrality_for_missed_detection(gate_nis, 6, std::min(1.0, pk / config.fault_probability));
+  lambda_md_ =
+      noncentrality_for_missed_detection(gate_nis, 6, std::min(1.0, pk / config.fault_probability));
 }
 
 ProtectionLevels ProtectionModel::levels(const Mat6& cov_W, const Mat6* sep_W, int n) const {

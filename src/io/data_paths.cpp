@@ -1,8 +1,7 @@
 #include <prenav/io/data_paths.hpp>
 
-#include <dlfcn.h>
-
 #include <cstdlib>
+#include <dlfcn.h>
 #include <filesystem>
 #include <system_error>
 

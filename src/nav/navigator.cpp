@@ -4,9 +4,8 @@
 #include <prenav/vision/frame_history.hpp>
 #include <prenav/vision/undistort.hpp>
 
-#include <opencv2/imgproc.hpp>
-
 #include <Eigen/Eigenvalues>
+#include <opencv2/imgproc.hpp>
 
 #include "bounded_deque.hpp"
 #include <algorithm>

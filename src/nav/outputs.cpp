@@ -80,7 +80,8 @@ std::int8_t odometry_quality(const Solution& s, double /*vision_timeout_s*/) {
   if (h.last_accepted_t_s < 0.0) return 0;
   if (in.alert || !(in.alert_limit_m > 0.0)) return 1;
   const double margin = 1.0 - in.pl.radial_m / in.alert_limit_m;  // in (0, 1]: no alert
-  return static_cast<std::int8_t>(std::clamp(static_cast<int>(std::lround(100.0 * margin)), 2, 100));
+  return static_cast<std::int8_t>(
+      std::clamp(static_cast<int>(std::lround(100.0 * margin)), 2, 100));
 }
 
 MavlinkOdometry to_mavlink_odometry(const Solution& s, OdometrySubject subject, ParentAxes axes,

@@ -243,20 +243,18 @@ py::dict solution_dict(const prenav::nav::Solution& s) {
       "covariance_repairs"_a = h.covariance_repairs, "covariance_finite"_a = h.covariance_finite,
       "accepted"_a = h.counts.accepted, "frames_received"_a = h.frames_received,
       "frames_dropped_busy"_a = h.frames_dropped_busy);
-  return py::dict("t_s"_a = s.t_s, "covariance_t_s"_a = s.covariance_t_s,
-                  "p_LW_W_m"_a = s.relative.p_LW_W_m, "C_L_W"_a = s.relative.C_L_W,
-                  "cov_W"_a = s.relative.cov_W, "p_LW_n_m"_a = s.relative.p_LW_n_m,
-                  "C_L_n"_a = s.relative.C_L_n, "cov_n"_a = s.relative.cov_n,
-                  "s_c_m"_a = s.camera.s_c, "C_L_c"_a = s.camera.C_L_c, "cov_c"_a = s.cov_camera,
-                  "v_L_L_m_per_s"_a = s.v_L_L_m_per_s, "v_LW_W_m_per_s"_a = s.v_LW_W_m_per_s,
-                  "health"_a = health,
-                  "integrity"_a = py::dict(
-                      "pl_W_m"_a = s.integrity.pl.position_W_m,
-                      "pl_radial_m"_a = s.integrity.pl.radial_m,
-                      "pl_attitude_deg"_a = s.integrity.pl.attitude_W_deg,
-                      "phase"_a = prenav::io::name_of(prenav::nav::kPhaseNames, s.integrity.phase),
-                      "alert_limit_m"_a = s.integrity.alert_limit_m,
-                      "alert"_a = s.integrity.alert));
+  return py::dict(
+      "t_s"_a = s.t_s, "covariance_t_s"_a = s.covariance_t_s, "p_LW_W_m"_a = s.relative.p_LW_W_m,
+      "C_L_W"_a = s.relative.C_L_W, "cov_W"_a = s.relative.cov_W,
+      "p_LW_n_m"_a = s.relative.p_LW_n_m, "C_L_n"_a = s.relative.C_L_n,
+      "cov_n"_a = s.relative.cov_n, "s_c_m"_a = s.camera.s_c, "C_L_c"_a = s.camera.C_L_c,
+      "cov_c"_a = s.cov_camera, "v_L_L_m_per_s"_a = s.v_L_L_m_per_s,
+      "v_LW_W_m_per_s"_a = s.v_LW_W_m_per_s, "health"_a = health,
+      "integrity"_a = py::dict(
+          "pl_W_m"_a = s.integrity.pl.position_W_m, "pl_radial_m"_a = s.integrity.pl.radial_m,
+          "pl_attitude_deg"_a = s.integrity.pl.attitude_W_deg,
+          "phase"_a = prenav::io::name_of(prenav::nav::kPhaseNames, s.integrity.phase),
+          "alert_limit_m"_a = s.integrity.alert_limit_m, "alert"_a = s.integrity.alert));
 }
 
 class Navigator {
@@ -310,7 +308,9 @@ class Navigator {
   }
   void set_phase(const std::string& phase) {
     const auto p = prenav::io::value_of(prenav::nav::kPhaseNames, phase);
-    if (!p) throw py::value_error("set_phase: phase must be 'precontact' or 'contact', got '" + phase + "'");
+    if (!p)
+      throw py::value_error("set_phase: phase must be 'precontact' or 'contact', got '" + phase +
+                            "'");
     nav_->set_phase(*p);
   }
 

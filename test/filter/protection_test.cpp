@@ -45,8 +45,8 @@ TEST(Protection, LevelsOfACaseWorkedByHand) {
   //    = max(1.15231, 0.890118 + 1.329168) = 2.219286 (the fault hypothesis decides);
   // y, z: fault-free: 5.7616 * 0.1 = 0.576157, 5.7616 * 0.3 = 1.728472 (with sep 0, the fault
   // hypothesis gives Kf sigma, larger: 0.594422 and 1.783266).
-  EXPECT_NEAR(pl.position_W_m.x(), std::sqrt(79.23113794596077 * 0.01) +
-                                       5.944219147363144 * std::sqrt(0.05), 1e-8);
+  EXPECT_NEAR(pl.position_W_m.x(),
+              std::sqrt(79.23113794596077 * 0.01) + 5.944219147363144 * std::sqrt(0.05), 1e-8);
   EXPECT_NEAR(pl.position_W_m.x(), 2.219286, 1e-6);
   EXPECT_NEAR(pl.position_W_m.y(), 0.594422, 1e-6);
   EXPECT_NEAR(pl.position_W_m.z(), 1.783266, 1e-6);
@@ -84,7 +84,8 @@ TEST(Protection, FaultFreeLevelsCoverTheirShareOfTheRisk) {
     for (int k = 0; k < 6; ++k) w(k) = n01(rng);
     const Vec6 e = L * w;
     for (int k = 0; k < 3; ++k) beyond(k) += std::abs(e(k)) > pl.position_W_m(k);
-    for (int k = 0; k < 3; ++k) beyond(3 + k) += std::abs(e(3 + k)) * 180.0 / M_PI > pl.attitude_W_deg(k);
+    for (int k = 0; k < 3; ++k)
+      beyond(3 + k) += std::abs(e(3 + k)) * 180.0 / M_PI > pl.attitude_W_deg(k);
   }
   for (int k = 0; k < 6; ++k) {
     EXPECT_NEAR(static_cast<double>(beyond(k)) / kDraws, 0.01, 0.00089) << "axis " << k;

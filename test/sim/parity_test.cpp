@@ -88,7 +88,8 @@ void for_each_number(const eval::RunSample& a, const eval::RunSample& b, Check&&
 TEST(SimParity, SyntheticSensorRunIsThePinnedRun) {
   const Scenario s =
       read_scenario(kGolden + "precontact_nav_synthetic.yaml", {PRENAV_SOURCE_DIR "/config"});
-  const eval::RunResult pinned = eval::read_run_csv(kGolden + "precontact_nav_synthetic_run_0000.csv");
+  const eval::RunResult pinned =
+      eval::read_run_csv(kGolden + "precontact_nav_synthetic_run_0000.csv");
   const eval::RunResult run = MonteCarlo(s).run(0);
   EXPECT_EQ(run.run_seed, pinned.run_seed);
   ASSERT_EQ(run.samples.size(), pinned.samples.size());

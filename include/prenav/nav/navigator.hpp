@@ -177,9 +177,9 @@ MeasurerFactory image_measurer_factory(const ImageConfig& config);
 
 enum class ImuStatus : std::uint8_t {
   kOk,
-  kGap,         // accepted; the gap before it was bridged with its rates
-  kOutOfOrder,  // refused: not after the previous sample
-  kNonFinite,   // refused: NaN or infinity, or a non-positive interval
+  kGap,          // accepted; the gap before it was bridged with its rates
+  kOutOfOrder,   // refused: not after the previous sample
+  kNonFinite,    // refused: NaN or infinity, or a non-positive interval
   kBadInterval,  // refused: its interval (t_s - dt_s, t_s] starts before the previous sample
 };
 inline constexpr io::EnumName<ImuStatus> kImuStatusNames[] = {
