@@ -7,8 +7,10 @@
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -24,6 +26,27 @@
 namespace prenav::apps {
 
 inline constexpr int kBadInput = 2;
+
+// Set by SIGINT / SIGTERM once std::signal installs on_signal (a lock-free atomic is
+// async-signal-safe): prenav_sim stops starting runs and abandons those in flight,
+// prenav_replay stops before its next IMU sample; both write what they computed and exit
+// 128 + the signal.
+inline std::atomic<bool> g_interrupted{false};
+inline volatile std::sig_atomic_t g_signal = 0;
+static_assert(std::atomic<bool>::is_always_lock_free);
+
+inline const char* signal_name() {
+  return g_signal == SIGINT ? "SIGINT" : (g_signal == SIGTERM ? "SIGTERM" : "signal");
+}
+
+}  // namespace prenav::apps
+
+extern "C" inline void prenav_apps_on_signal(int signo) {
+  prenav::apps::g_signal = signo;
+  prenav::apps::g_interrupted.store(true);
+}
+
+namespace prenav::apps {
 
 /// A command-line argument that cannot be used (an output path that cannot be created): the
 /// message names the argument; the app exits kBadInput.

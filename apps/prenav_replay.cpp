@@ -102,20 +102,9 @@ class LineFile {
   std::unique_ptr<prenav::io::AtomicFile> f_;
 };
 
-// Set by SIGINT / SIGTERM (a lock-free atomic is async-signal-safe): the replay stops before
-// its next IMU sample and writes what it computed, as prenav_sim does.
-std::atomic<bool> g_interrupted{false};
-volatile std::sig_atomic_t g_signal = 0;
-static_assert(std::atomic<bool>::is_always_lock_free);
-
-extern "C" void on_signal(int signo) {
-  g_signal = signo;
-  g_interrupted.store(true);
-}
-
-const char* signal_name() {
-  return g_signal == SIGINT ? "SIGINT" : (g_signal == SIGTERM ? "SIGTERM" : "signal");
-}
+using prenav::apps::g_interrupted;
+using prenav::apps::g_signal;
+using prenav::apps::signal_name;
 
 // Everything the replay knows, written whether it finished or stopped at bad data.
 // How many images ended in each status (rows without an image, "none", are left out).
@@ -319,8 +308,8 @@ int main(int argc, char** argv) {
     const prenav::nav::OdometrySubject subject =
         subject_name == "receiver" ? prenav::nav::OdometrySubject::kReceiverFromTanker
                                    : prenav::nav::OdometrySubject::kTankerFromReceiver;
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
+    std::signal(SIGINT, prenav_apps_on_signal);
+    std::signal(SIGTERM, prenav_apps_on_signal);
     const prenav::replay::ReplayResult r = engine->run(
         [&](const prenav::eval::RunSample&, std::int64_t t_ns, const prenav::nav::Solution& est) {
           tum->write(t_ns, est.relative.p_LW_W_m, est.relative.C_L_W);

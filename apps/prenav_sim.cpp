@@ -50,16 +50,9 @@ constexpr int kNoUpdateApplied = 3;  // see the exit statuses above
 
 using prenav::apps::kBadInput;
 
-// Set by SIGINT / SIGTERM (a lock-free atomic is async-signal-safe); the ensemble stops
-// starting runs and abandons those in flight.
-std::atomic<bool> g_interrupted{false};
-volatile std::sig_atomic_t g_signal = 0;
-static_assert(std::atomic<bool>::is_always_lock_free);
-
-extern "C" void on_signal(int signo) {
-  g_signal = signo;
-  g_interrupted.store(true);
-}
+using prenav::apps::g_interrupted;
+using prenav::apps::g_signal;
+using prenav::apps::signal_name;
 
 std::optional<std::string> find_default_scenario() {
   for (const std::string& d : prenav::apps::config_dirs()) {
@@ -332,8 +325,8 @@ int main(int argc, char** argv) {
     }
     const prenav::sim::MonteCarlo mc(scenario);
     prenav::sim::ProgressBar bar(dataset_dir.empty() ? static_cast<int>(indices.size()) : 1);
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
+    std::signal(SIGINT, prenav_apps_on_signal);
+    std::signal(SIGTERM, prenav_apps_on_signal);
     const auto write_csv = [&](const prenav::eval::RunResult& r) {
       prenav::eval::write_run_csv(
           (fs::path(out) / "runs" / prenav::eval::run_file_name(r.run_index)).string(),
@@ -363,10 +356,8 @@ int main(int argc, char** argv) {
       summary = {{"scenario", info.scenario}, {"runs", 0}, {"wall_s", wall_s}};
     }
     if (interrupted) {
-      const int signo = static_cast<int>(g_signal);
       summary["partial"] = true;
-      summary["interrupted_by"] =
-          signo == SIGINT ? "SIGINT" : (signo == SIGTERM ? "SIGTERM" : "signal");
+      summary["interrupted_by"] = signal_name();
       summary["runs_requested"] = indices.size();
     }
     // A sensor that never had one update applied: the figures are the free-inertial run's.

@@ -7,7 +7,9 @@
 #include <iterator>
 #include <string>
 #include <sys/wait.h>
+#include <system_error>
 #include <unistd.h>
+#include <vector>
 
 namespace prenav::testing {
 
@@ -35,6 +37,19 @@ inline AppResult run_app(const std::string& app, const std::string& args,
   std::ifstream f(log);
   return AppResult{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1,
                    std::string(std::istreambuf_iterator<char>(f), {})};
+}
+
+/// Every file under `dir` whose name holds ".tmp." (an io::AtomicFile temporary left behind).
+inline std::vector<std::string> temporaries(const std::filesystem::path& dir) {
+  std::vector<std::string> found;
+  std::error_code ec;
+  for (std::filesystem::recursive_directory_iterator it(dir, ec), end; !ec && it != end;
+       it.increment(ec)) {
+    if (it->path().filename().string().find(".tmp.") != std::string::npos) {
+      found.push_back(it->path().string());
+    }
+  }
+  return found;
 }
 
 }  // namespace prenav::testing

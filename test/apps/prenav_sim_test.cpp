@@ -257,21 +257,7 @@ TEST(PrenavSimApp, WriteDatasetWithMoreThanOneRunIsRefused) {
   EXPECT_TRUE(fs::exists(data / "imu0" / "data.csv"));
 }
 
-namespace {
-
-// Every file under `dir` whose name holds ".tmp." (an io::AtomicFile temporary).
-std::vector<std::string> temporaries(const fs::path& dir) {
-  std::vector<std::string> found;
-  std::error_code ec;
-  for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
-    if (it->path().filename().string().find(".tmp.") != std::string::npos) {
-      found.push_back(it->path().string());
-    }
-  }
-  return found;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 TEST(PrenavSimApp, ADatasetWriteThatFailsNamesTheFileAndLeavesTheGoodDatasetWhole) {
   // Issue 21 N3: a disk that fills up while --write-dataset writes. A good dataset first.
@@ -300,5 +286,5 @@ TEST(PrenavSimApp, ADatasetWriteThatFailsNamesTheFileAndLeavesTheGoodDatasetWhol
       << output;
   // Nothing half-written under a final name, and the previous dataset whole.
   EXPECT_EQ(slurp(data / "imu0" / "data.csv"), good_imu);
-  EXPECT_EQ(temporaries(data), std::vector<std::string>{});
+  EXPECT_EQ(prenav::testing::temporaries(data), std::vector<std::string>{});
 }

@@ -311,18 +311,6 @@ std::string slurp(const fs::path& p) {
   return {std::istreambuf_iterator<char>(f), {}};
 }
 
-// Every file under `dir` whose name holds ".tmp." (an io::AtomicFile temporary).
-std::vector<std::string> temporaries(const fs::path& dir) {
-  std::vector<std::string> found;
-  std::error_code ec;
-  for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
-    if (it->path().filename().string().find(".tmp.") != std::string::npos) {
-      found.push_back(it->path().string());
-    }
-  }
-  return found;
-}
-
 TEST(PrenavReplayApp, AnOutThatCannotBeMadeOrWrittenIsABadArgumentBeforeAnyWork) {
   // Issue 21 N10: exit 1 with a raw "filesystem error" before.
   const fs::path d = dataset("bad_out");
@@ -377,7 +365,7 @@ TEST(PrenavReplayApp, AModelThatCannotLoadLeavesEveryPreviousResultWhole) {
   for (std::size_t k = 0; k < files.size(); ++k) {
     EXPECT_EQ(slurp(out / files[k]), before[k]) << files[k] << " changed";
   }
-  EXPECT_EQ(temporaries(out), std::vector<std::string>{});
+  EXPECT_EQ(prenav::testing::temporaries(out), std::vector<std::string>{});
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "apps/app_runner.hpp"
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -84,17 +85,6 @@ fs::path live_stream(const fs::path& out) {
   return {};
 }
 
-std::vector<std::string> temporaries(const fs::path& dir) {
-  std::vector<std::string> found;
-  std::error_code ec;
-  for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
-    if (it->path().filename().string().find(".tmp.") != std::string::npos) {
-      found.push_back(it->path().string());
-    }
-  }
-  return found;
-}
-
 void interrupt_and_check(int signo, const std::string& name) {
   fs::create_directories(kWork);
   const fs::path data = long_dataset();
@@ -145,7 +135,7 @@ void interrupt_and_check(int signo, const std::string& name) {
   EXPECT_TRUE(j.value("partial", false)) << j.dump(1);
   EXPECT_EQ(j.value("interrupted_by", ""), signo == SIGINT ? "SIGINT" : "SIGTERM");
   EXPECT_EQ(j["replay"]["rows"].get<std::size_t>(), live.size() - 2);
-  EXPECT_EQ(temporaries(out), std::vector<std::string>{});
+  EXPECT_EQ(prenav::testing::temporaries(out), std::vector<std::string>{});
 }
 
 TEST(PrenavReplaySignal, SigtermStopsTheRealTimeReplayAndWritesWhatItComputed) {
