@@ -35,6 +35,17 @@ export LSAN_OPTIONS="suppressions=${src_dir}/scripts/lsan.supp:print_suppression
 for dri in /usr/lib/*/dri/swrast_dri.so; do
   if [ -f "$dri" ]; then export LD_PRELOAD="$dri"; fi
 done
-# The consumer test builds an outside project against the installed (sanitized) library with
-# the consumer's own flags; it checks packaging, not memory safety, and runs in the normal build.
-ctest --test-dir "$build_dir" --output-on-failure -j"$jobs" -E '^consumer_find_package$'
+# Not run here (all run in the normal build):
+# - the consumer test builds an outside project against the installed (sanitized) library with
+#   the consumer's own flags; it checks packaging, not memory safety;
+# - the statistical ensembles (the sigma-point and R-calibration normalised errors, the
+#   sigma-point accuracy ensemble, the independent-frames consistency run) and the image parity
+#   run: each repeats, tens of times, frames whose every code path a single-frame test of the
+#   same file runs here once; together they are 37% of the suite's test time (87 of 236 s in
+#   the normal build's ctest cost data, 2026-12-20) and CI has 30 minutes on 2 cores.
+skip='^consumer_find_package$'
+skip+='|^update_sigma_point_search_test[.]SigmaPointSearch[.](TrackingErrorIsTheGaussNewtonSearchsOnTheSameFrames|NormalisedErrorsHaveUnitVarianceOnAverage)$'
+skip+='|^update_r_calibration_test[.]RCalibration[.].*NormalisedErrorsHaveUnitVarianceOnAverage$'
+skip+='|^sim_image_consistency_test[.]ImageConsistency[.]PrecontactOnFramesThePredictionDidNotDraw$'
+skip+='|^sim_parity_test[.]SimParity[.]ImageRunIsTheSameBitForBitAloneTwiceAndInAnEnsemble$'
+ctest --test-dir "$build_dir" --output-on-failure -j"$jobs" -E "$skip"
