@@ -32,10 +32,11 @@ filter:
     velocity_m_per_s: 0.1
     roll_pitch_deg: 1.0
     heading_deg: 5.0
-  # Measurement integrity (filter/health.hpp). Optional mapping; when present every key is
-  # required.
+  # Measurement integrity (filter/health.hpp, filter/config.hpp). Optional mapping; when
+  # present every key is required but repeated_frame_window_s and agree_frames.
   integrity:
     gate_nis: 22.46           # NIS gate; chi2(6) 99.9 % point
     reacquire_after: 5        # K consecutive rejected updates -> re-acquire
     reacquire_inflation: 4.0  # variance factor on the image update's prior (sigmas x2)
     max_inflation: 100.0      # cap of the factor as rejections continue (sigmas x10)
+    agree_frames: 3           # this many gated frames that agree re-initialise (0: off)

@@ -54,6 +54,11 @@ IntegrityConfig load_integrity_config(const io::ConfigNode& node) {
   }
   c.repeated_frame_window_s =
       node.get_in_range_or("repeated_frame_window_s", 0.0, 3600.0, c.repeated_frame_window_s);
+  c.agree_frames = node.get_int_in_range_or("agree_frames", 0, 1000, c.agree_frames);
+  if (c.agree_frames == 1) {
+    // One frame agrees with itself: that would apply any gated frame against a widened prior.
+    node.fail("agree_frames", "must be 0 (off) or at least 2, got 1");
+  }
   node.finish();
   return c;
 }

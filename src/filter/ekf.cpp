@@ -260,6 +260,12 @@ void RelativeNavFilter::inflate_covariance(double factor) {
   for (int k = 0; k < n_separations_; ++k) L_sep_[static_cast<std::size_t>(k)] *= std::sqrt(factor);
 }
 
+void RelativeNavFilter::widen_covariance(const Mat24& dP) {
+  if (!dP.allFinite() || (dP.diagonal().array() < 0.0).any()) return;
+  P_ += 0.5 * (dP + dP.transpose());
+  enforce_covariance();
+}
+
 void RelativeNavFilter::update_separations(const Mat24& IKH, const Mat24x6& L_new) {
   // Older hypotheses: both solutions applied this measurement.
   for (int k = 0; k < n_separations_; ++k) {

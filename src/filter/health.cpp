@@ -16,6 +16,7 @@ HealthCounts& HealthCounts::operator+=(const HealthCounts& o) {
   search_failed += o.search_failed;
   reacquisitions += o.reacquisitions;
   reacquired += o.reacquired;
+  reinitialised += o.reinitialised;
   return *this;
 }
 
@@ -75,6 +76,27 @@ UpdateHealth IntegrityMonitor::update(RelativeNavFilter& filter,
         ++counts_.reacquired;
       }
     }
+  }
+  record(h);
+  if (result != nullptr) *result = r;
+  return h;
+}
+
+UpdateHealth IntegrityMonitor::reinitialise(RelativeNavFilter& filter,
+                                            const geo::RelativePoseMeasurement& z, const Mat24& dP,
+                                            UpdateResult* result) {
+  filter.widen_covariance(dP);
+  UpdateResult r = filter.evaluate(z);
+  const Eigen::LLT<Mat6> llt(r.S);
+  UpdateHealth h = UpdateHealth::kGated;
+  if (llt.info() == Eigen::Success && passes(r.nis)) {
+    r = filter.update(z);
+    if (r.applied) {
+      h = UpdateHealth::kAccepted;
+      ++counts_.reinitialised;
+    }
+  } else if (llt.info() != Eigen::Success) {
+    r.nis = std::numeric_limits<double>::infinity();
   }
   record(h);
   if (result != nullptr) *result = r;

@@ -112,6 +112,11 @@ struct Event {
   // of its measurement the last time it was applied.
   FrameOutcome reported = FrameOutcome::kPending;
   double nis = std::numeric_limits<double>::quiet_NaN();
+  // kFrame: the first of a run of gated frames that agreed (IntegrityConfig::agree_frames):
+  // applied against the prior widened by P0. tried: the run from it was tried and did not
+  // agree (it is not tried again).
+  bool reinit = false;
+  bool reinit_tried = false;
 };
 
 // A frame waiting for the worker (or for the IMU to reach its capture time).
@@ -143,6 +148,7 @@ struct RelativeNavigator::Impl {
         filter(config.filter, x0, P0),
         scratch(config.filter, x0, P0),
         query(config.filter, x0, P0),
+        P0_widen(P0),
         protection(config.protection, config.filter.integrity.gate_nis),
         monitor(config.filter.integrity),
         frames(config.filter.integrity.repeated_frame_window_s) {}
@@ -155,6 +161,7 @@ struct RelativeNavigator::Impl {
   // filter period and so changes the arithmetic of every step after it).
   filter::RelativeNavFilter query;
   filter::RelativeNavFilter::Snapshot query_snapshot;
+  filter::Mat24 P0_widen;  // what a re-initialisation adds to P: the initial covariance
   filter::ProtectionModel protection;
   Phase phase = Phase::kPrecontact;
   filter::IntegrityMonitor monitor;
@@ -294,29 +301,35 @@ struct RelativeNavigator::Impl {
   // ---- applying events ------------------------------------------------------------------
 
   // Apply event e to (f, m). `report` (the live timeline during a re-propagation) reports
-  // revised marks and revised frame outcomes.
-  void apply(Event& e, filter::RelativeNavFilter& f, filter::IntegrityMonitor& m, bool report) {
+  // revised marks and revised frame outcomes and keeps the measurement's NIS; without it the
+  // event is left as it is (a reconstruction, or a trial of agree_frames). Returns the
+  // measurement's outcome (kPending: e applied none).
+  FrameOutcome apply(Event& e, filter::RelativeNavFilter& f, filter::IntegrityMonitor& m,
+                     bool report) {
     switch (e.kind) {
       case Event::kMark:
         if (report && on_revision) on_revision(e.tag, solution_now(f, m));
-        return;
+        return FrameOutcome::kPending;
       case Event::kRecord:
         m.record(e.record);
-        return;
+        return FrameOutcome::kPending;
       case Event::kFrame:
       case Event::kPose:
         break;
     }
     f.propagate_covariance();
-    if (e.kind == Event::kFrame && !e.filled) return;
+    if (e.kind == Event::kFrame && !e.filled) return FrameOutcome::kPending;
     if (e.has_record) {
       m.record(e.record);
-      return;
+      return FrameOutcome::kPending;
     }
-    if (!e.has_z) return;
+    if (!e.has_z) return FrameOutcome::kPending;
     filter::UpdateResult u;
-    const bool accepted = m.update(f, e.z, &u) == filter::UpdateHealth::kAccepted;
+    const filter::UpdateHealth h =
+        e.reinit ? m.reinitialise(f, e.z, P0_widen, &u) : m.update(f, e.z, &u);
+    const bool accepted = h == filter::UpdateHealth::kAccepted;
     const FrameOutcome o = accepted ? FrameOutcome::kAccepted : FrameOutcome::kGated;
+    if (!report && e.reported != FrameOutcome::kPending) return o;
     e.nis = u.nis;
     if (e.reported == FrameOutcome::kPending) {
       e.reported = o;
@@ -335,6 +348,7 @@ struct RelativeNavigator::Impl {
         on_frame(r);
       }
     }
+    return o;
   }
 
   // Restore (f, m) to the state just before events[stop] - every event at seq s before it
@@ -401,6 +415,49 @@ struct RelativeNavigator::Impl {
       if (at >= now) break;
     }
     max_repropagated = std::max(max_repropagated, replayed);
+  }
+
+  // ---- evidence against the prior (IntegrityConfig::agree_frames) -------------------------
+
+  // events[last] is a frame just gated. If it ends a run of agree_frames consecutive measured
+  // frames all gated, try the run from its first frame with the prior widened by P0 on the
+  // scratch filter; if every frame of it passes there, re-propagate the live timeline so.
+  void try_agreeing_run(std::size_t last) {
+    const int n = config.filter.integrity.agree_frames;
+    if (n < 2) return;
+    std::size_t first = last;
+    int count = 0;
+    for (std::size_t i = last + 1; i-- > 0 && count < n;) {
+      const Event& e = events[i];
+      if (e.kind != Event::kFrame || !e.has_z) continue;  // marks, refused searches, pending
+      if (e.reported != FrameOutcome::kGated) return;
+      first = i;
+      ++count;
+    }
+    if (count < n || events[first].reinit || events[first].reinit_tried) return;
+
+    const std::int64_t s = events[first].seq;
+    restore(scratch, scratch_monitor, s, first);
+    events[first].reinit = true;
+    bool agree = true;
+    std::size_t ev = first;
+    for (std::int64_t at = s; agree; ++at) {
+      if (at > s) scratch.propagate(imu[static_cast<std::size_t>(at - imu.front().seq)].sample);
+      while (agree && ev < events.size() && events[ev].seq == at) {
+        Event& e = events[ev++];
+        const FrameOutcome o = apply(e, scratch, scratch_monitor, false);
+        if (e.kind == Event::kFrame && e.has_z) agree = o == FrameOutcome::kAccepted;
+      }
+      if (at >= seq) break;
+    }
+    if (!agree) {
+      events[first].reinit = false;
+      events[first].reinit_tried = true;
+      return;
+    }
+    // The last frame's report is still to be made (complete() makes it): not a revision.
+    events[last].reported = FrameOutcome::kPending;
+    repropagate_from(first);
   }
 
   // ---- frames -----------------------------------------------------------------------------
@@ -501,6 +558,8 @@ struct RelativeNavigator::Impl {
         repropagate_from(i);
         ++delayed;
       }
+      const std::size_t k = event_index(id);
+      if (events[k].has_z && events[k].reported == FrameOutcome::kGated) try_agreeing_run(k);
       const Event& done = events[event_index(id)];
       if (done.has_z) {
         rep.outcome = done.reported;

@@ -27,8 +27,8 @@ using testing::truth;
 // inflation is >= 1). 100 sigmas: refused by the 22.46 gate whatever the inflation.
 class Gross final : public FrameMeasurer {
  public:
-  update::UpdateResult measure(const geo::RelativePose& p, const geo::Mat6& prior,
-                               const cv::Mat& f, double t) override {
+  update::UpdateResult measure(const geo::RelativePose& p, const geo::Mat6& prior, const cv::Mat& f,
+                               double t) override {
     update::UpdateResult r = Oracle().measure(p, prior, f, t);
     const geo::Mat6 L = (prior + r.measurement.R).llt().matrixL();
     r.measurement.pose = r.measurement.pose.boxplus(100.0 * L.col(0));
@@ -56,7 +56,11 @@ FrameReport feed_second(RelativeNavigator& nav, int second) {
 // is good while the last accepted frame is at most vision_timeout_s (3 s) old - not before
 // any frame was accepted, and not through frames that were measured but refused by the gate.
 TEST(NavigatorHealth, VisionIsGoodOnlyWithinTheTimeoutOfAnAcceptedFrame) {
-  const NavigatorConfig c = testing::config(WorkerMode::kSynchronous);
+  NavigatorConfig c = testing::config(WorkerMode::kSynchronous);
+  // The gross frames all lie 100 sigmas along the same axis: they agree with each other, and
+  // the evidence rule would re-initialise on the third (navigator_evidence_test.cpp). Off
+  // here, where six refused frames in a row are the subject.
+  c.filter.integrity.agree_frames = 0;
   ASSERT_DOUBLE_EQ(c.vision_timeout_s, 3.0);
   Oracle oracle;
   Gross gross;

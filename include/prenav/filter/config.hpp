@@ -69,6 +69,17 @@ struct IntegrityConfig {
   // lambda. Each further K rejections multiply the factor again, up to max_inflation.
   double reacquire_inflation = 4.0;
   double max_inflation = 100.0;
+  // Evidence against the prior (issue 20, section 4): when this many consecutive measured
+  // frames were all gated, the navigator tries the hypothesis that the prior, not the
+  // measurements, is wrong. From the first of them, P is widened by the initial covariance P0
+  // (the acquisition's uncertainty) and that frame applied if it passes the gate against the
+  // widened prior; every later one must then pass the ordinary gate against the estimate the
+  // earlier ones made. If all do, the frames agree with each other under the filter's own
+  // motion and noise model while each disagreed with the prior, and that history replaces the
+  // gated one (a re-initialisation, HealthCounts::reinitialised); if any fails, nothing
+  // changes and the run is not tried again from the same frame. 0: off; else >= 2 (with 3,
+  // the default, the last frame is tested against a velocity the first two observed).
+  int agree_frames = 3;
   // A camera frame bit-identical to one received in the last this many seconds is refused
   // (a stuck or replayed buffer: a live sensor's noise never repeats a frame exactly); see
   // vision/frame_history.hpp. 0: no check.

@@ -57,6 +57,13 @@ class RelativeNavFilter {
   /// re-acquires after consecutive rejected measurements (filter/health.hpp).
   void inflate_covariance(double factor);
 
+  /// P <- P + dP (dP symmetric positive semi-definite): an error independent of the estimate's
+  /// is added, e.g. the initial covariance when a run of gated frames re-initialises the
+  /// filter (filter/health.hpp). The consider cross-covariance and the fault separations are
+  /// unchanged (an independent error correlates with neither). A dP with a negative or
+  /// non-finite diagonal is ignored: it would make the filter more certain by fiat.
+  void widen_covariance(const Mat24& dP);
+
   /// How often P had to be repaired to stay symmetric positive definite (it was not after a
   /// propagation or update step; see enforce_symmetric_pd in filter/health.hpp), and whether
   /// it is finite (a NaN or an infinity cannot be repaired: the filter has diverged).

@@ -44,6 +44,7 @@ struct HealthCounts {
   int search_failed = 0;
   int reacquisitions = 0;  // times K consecutive rejections started a re-acquisition
   int reacquired = 0;      // measurements accepted through the widened (re-acquisition) gate
+  int reinitialised = 0;   // runs of gated frames that agreed (IntegrityConfig::agree_frames)
   int total() const { return accepted + gated + no_target + search_failed; }
   int rejected() const { return gated + no_target + search_failed; }
   HealthCounts& operator+=(const HealthCounts& o);
@@ -59,6 +60,14 @@ class IntegrityMonitor {
   /// `result` (optional) receives the filter's UpdateResult (applied tells whether it was).
   UpdateHealth update(RelativeNavFilter& filter, const geo::RelativePoseMeasurement& z,
                       UpdateResult* result = nullptr);
+
+  /// The first frame of a run of gated frames that agree (IntegrityConfig::agree_frames): P
+  /// widened by dP (the initial covariance), then z gated against the widened prior and
+  /// applied if it passes (counted in reinitialised). The later frames of the run go through
+  /// update(). The navigator calls this on the copy it tries the hypothesis on, and on the
+  /// live filter only once the whole run has passed.
+  UpdateHealth reinitialise(RelativeNavFilter& filter, const geo::RelativePoseMeasurement& z,
+                            const Mat24& dP, UpdateResult* result = nullptr);
 
   /// The gate alone: does a measurement with this NIS pass?
   bool passes(double nis) const { return std::isfinite(nis) && nis <= config_.gate_nis; }
