@@ -687,7 +687,7 @@ struct RelativeNavigator::Impl {
     health.counts = monitor.counts();
     health.consecutive_rejections = monitor.consecutive_rejections();
     health.reacquiring = monitor.reacquiring();
-    health.reacquisitions = monitor.counts().reacquired;
+    health.reacquisitions = monitor.counts().reacquired + monitor.counts().reinitialised;
     health.covariance_repairs = filter.covariance_repairs();
     health.covariance_finite = filter.covariance_finite();
     const double since = health.last_accepted_t_s < 0.0 ? t_s - t0_s + config.vision_timeout_s

@@ -4,6 +4,7 @@
 // gated frames are revised to accepted; gated frames that disagree with each other change
 // nothing, and agree_frames 0 turns the rule off.
 #include <prenav/nav/navigator.hpp>
+#include <prenav/nav/outputs.hpp>
 
 #include <gtest/gtest.h>
 
@@ -84,6 +85,9 @@ TEST(NavigatorEvidence, GatedFramesThatAgreeReinitialiseTheFilter) {
   EXPECT_EQ(run.live[3].outcome, FrameOutcome::kGated) << run.live[3].nis;
   EXPECT_EQ(run.live[4].outcome, FrameOutcome::kAccepted);
   EXPECT_EQ(run.health.counts.reinitialised, 1);
+  // A reset of the estimate: MAVLink's reset_counter counts it.
+  EXPECT_EQ(run.health.reacquisitions, 1);
+  EXPECT_EQ(to_mavlink_odometry(run.last, OdometrySubject::kTankerFromReceiver).reset_counter, 1);
   // ... and frames 3 and 4 were revised to accepted (each once).
   ASSERT_EQ(run.revised.size(), 2u);
   EXPECT_EQ(run.revised[0].capture_t_s, 3.0);

@@ -195,9 +195,10 @@ struct Health {
   double last_frame_t_s = -1.0;                     // capture time of that frame (-1: none)
   double last_accepted_t_s = -1.0;                  // capture time of the last accepted frame
   int consecutive_rejections = 0;
-  bool reacquiring = false;        // K rejections in a row: the search prior is widened
-  int reacquisitions = 0;          // measurements accepted through the widened gate
-  bool vision_ok = false;          // a frame was accepted within vision_timeout_s
+  bool reacquiring = false;  // K rejections in a row: the search prior is widened
+  int reacquisitions = 0;    // the estimate's resets: frames accepted through the widened gate,
+                             // and re-initialisations by gated frames that agreed (agree_frames)
+  bool vision_ok = false;    // a frame was accepted within vision_timeout_s
   double vision_degraded_s = 0.0;  // how long vision has been degraded (0 while ok)
   int covariance_repairs = 0;
   bool covariance_finite = true;
