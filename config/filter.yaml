@@ -7,6 +7,9 @@ filter:
   # Relinearisations of each relative-pose update (iterated EKF); 1 is the plain EKF.
   # Optional (default 5).
   update_iterations: 5
+  # The second-order term of the lead's velocity rotation by its attitude error in the
+  # covariance (filter/model.hpp); false keeps (3.20)'s first order only. Optional (true).
+  second_order_lead_velocity: true
   # Wing IMU error model (3.1)-(3.4): a preset name (config/imu/<name>.yaml) or a path.
   imu_preset: hg1700
   # Camera (2.42)-(2.43): centre in the wing body frame, and the roll/pitch/yaw of its

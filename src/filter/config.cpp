@@ -68,6 +68,8 @@ FilterConfig load_filter_config(const io::ConfigNode& node,
   FilterConfig c;
   c.filter_rate_hz = node.get_in_range("filter_rate_hz", 1e-3, 1000.0);
   c.update_iterations = node.get_int_in_range_or("update_iterations", 1, 50, c.update_iterations);
+  c.second_order_lead_velocity =
+      node.get_bool_or("second_order_lead_velocity", c.second_order_lead_velocity);
   std::string preset;
   try {
     // A path is the file's own, like every path in a config file: relative to its folder.

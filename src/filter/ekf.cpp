@@ -72,6 +72,18 @@ void RelativeNavFilter::propagate_covariance() {
   PhiP.noalias() = Phi * P_;
   P_.noalias() = PhiP * Phi.transpose();
   P_ += Qd;
+  if (config_.second_order_lead_velocity) {
+    // DEVIATION from (3.20), which is first order: the lead's velocity rotated by its attitude
+    // error has a second-order part a (model.hpp) that persists while the attitude error does,
+    // so the position it drifts grows as a t since the last update (when a frame last fixed
+    // the position): the second moment a a^T (t1^2 - t0^2) over this step. At a tracking
+    // attitude sigma of 0.1 deg it is 3e-4 m/s, nothing; from Table 4.2's 5 deg heading, a
+    // metre in the first second, which a frame must not blame on the lead's velocity.
+    const Mat3 m2 = lead_velocity_second_order_moment(x_, P_.block<3, 3>(ix::kAttL, ix::kAttL));
+    const double t0 = unaided_s_, t1 = unaided_s_ + pending_dt_s_;
+    P_.block<3, 3>(ix::kPosL, ix::kPosL) += (t1 * t1 - t0 * t0) * m2;
+    unaided_s_ = t1;
+  }
   for (int k = 0; k < n_separations_; ++k) {
     const Mat24x6 L = L_sep_[static_cast<std::size_t>(k)];
     L_sep_[static_cast<std::size_t>(k)].noalias() = Phi * L;
@@ -208,6 +220,7 @@ UpdateResult RelativeNavFilter::update(const geo::RelativePoseMeasurement& z) {
   x_ = boxplus(x_prior, dx);
   ins_.set_state(x_.wing);
   C_e_n_ = C_e_n_at(x_.wing.p_eb_e);
+  unaided_s_ = 0.0;
   result.applied = true;
   return result;
 }
@@ -228,6 +241,7 @@ void RelativeNavFilter::snapshot(Snapshot& out) const {
   out.P_xc = P_xc_;
   out.P_cc = P_cc_;
   out.pending_dt_s = pending_dt_s_;
+  out.unaided_s = unaided_s_;
   out.dv_n_sum = dv_n_sum_;
   out.C_e_n = C_e_n_;
   out.covariance_repairs = covariance_repairs_;
@@ -243,6 +257,7 @@ void RelativeNavFilter::restore(const Snapshot& s) {
   P_xc_ = s.P_xc;
   P_cc_ = s.P_cc;
   pending_dt_s_ = s.pending_dt_s;
+  unaided_s_ = s.unaided_s;
   dv_n_sum_ = s.dv_n_sum;
   C_e_n_ = s.C_e_n;
   covariance_repairs_ = s.covariance_repairs;

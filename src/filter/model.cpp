@@ -1,6 +1,7 @@
 #include <prenav/filter/model.hpp>
 #include <prenav/geo/earth.hpp>
 
+#include <Eigen/Eigenvalues>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include <cmath>
@@ -116,6 +117,35 @@ void error_dynamics(const NominalState& x, const Vec3& f_ib_n, const FilterConfi
   // G_1 of (3.21): no noise on the heading.
   G(ix::kAttL + 0, wx::kLeadAtt + 0) = 1.0;
   G(ix::kAttL + 1, wx::kLeadAtt + 1) = 1.0;
+}
+
+Mat3 lead_velocity_second_order_moment(const NominalState& x, const Mat3& P_att_L) {
+  const geo::Lla lla_L = geo::ecef_to_lla(x.lead.p_L_e);
+  const geo::Lla lla_W = geo::ecef_to_lla(x.wing.p_eb_e);
+  // nL -> n (the wing's NED, where the lead position error is resolved), as in error_dynamics.
+  const Mat3 M = geo::C_n_e(lla_W.lat_rad, lla_W.lon_rad).transpose() *
+                 geo::C_n_e(lla_L.lat_rad, lla_L.lon_rad);
+  const Mat3 E_L = detail::euler_rate_matrix(x.lead.rpy_rad);
+  const Vec3 u = x.lead.C_L_nL() * x.lead.v_L_L;
+  Mat3 S = E_L * P_att_L * E_L.transpose();
+  S = 0.5 * (S + S.transpose()).eval();
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(S);
+  const Vec3 sd = eig.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+  const Mat3 A = eig.eigenvectors() * sd.asDiagonal();  // phi = A xi, xi ~ N(0, I)
+  // Gauss-Hermite (probabilists'), 3 nodes: -sqrt 3, 0, sqrt 3 with weights 1/6, 2/3, 1/6.
+  const double node[3] = {-std::sqrt(3.0), 0.0, std::sqrt(3.0)};
+  const double weight[3] = {1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0};
+  Mat3 m = Mat3::Zero();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      for (int k = 0; k < 3; ++k) {
+        const Vec3 phi = A * Vec3(node[i], node[j], node[k]);
+        const Vec3 a = 0.5 * (phi * phi.dot(u) - phi.squaredNorm() * u);  // 1/2 [phi x]^2 u
+        m.noalias() += weight[i] * weight[j] * weight[k] * (a * a.transpose());
+      }
+    }
+  }
+  return M * m * M.transpose();
 }
 
 void van_loan(const Mat24& F, const Mat24x18& G, const Vec18& q_psd, double dt_s, Mat24& Phi,

@@ -12,6 +12,7 @@
 
 #include <cmath>
 #include <memory>
+#include <random>
 #include <vector>
 
 using prenav::geo::kDegToRad;
@@ -159,6 +160,76 @@ TEST(FilterModel, ErrorDynamicsMatchFiniteDifferencesOfThePropagation) {
     EXPECT_LT(rel, 1e-3) << "column " << j << " |Phi_j - e_j| = " << dyn.norm() << " err = " << err;
   }
   RecordProperty("worst_relative_error", std::to_string(worst));
+}
+
+}  // namespace
+}  // namespace prenav::filter
+
+namespace prenav::filter {
+namespace {
+
+// A lead flying north at 200 m/s, level, at the wing's position (so that nL and the wing's n
+// coincide), with the attitude covariance given.
+NominalState lead_north_at_200(const Vec3& p_e) {
+  NominalState x;
+  x.wing.p_eb_e = p_e;
+  x.lead.p_L_e = p_e;
+  x.lead.v_L_L = Vec3(200.0, 0.0, 0.0);
+  return x;
+}
+
+// lead_velocity_second_order_moment by hand: a heading error psi ~ N(0, s^2) rotates u = U x
+// by [phi x]^2 u = -psi^2 u, so a = -psi^2 U / 2 along the flight path and E[a a^T]_xx =
+// U^2 E[psi^4] / 4 = 3 U^2 s^4 / 4 (Gaussian fourth moment); a roll error turns u about
+// itself (no second-order term). The quadrature is exact for quartics: 1e-12 relative.
+TEST(FilterModel, SecondOrderLeadVelocityMomentByHand) {
+  const Vec3 p_e = geo::lla_to_ecef({39.78 * kDegToRad, -84.05 * kDegToRad, 7620.0});
+  const NominalState x = lead_north_at_200(p_e);
+  const double s = 5.0 * kDegToRad;
+  Mat3 P_yaw = Mat3::Zero();
+  P_yaw(2, 2) = s * s;
+  const Mat3 m = lead_velocity_second_order_moment(x, P_yaw);
+  const double expected = 0.75 * 200.0 * 200.0 * std::pow(s, 4);  // 1.74 m^2/s^2
+  EXPECT_NEAR(m(0, 0), expected, 1e-12 * expected);
+  EXPECT_NEAR(m.cwiseAbs().sum() - std::abs(m(0, 0)), 0.0, 1e-12 * expected);
+  Mat3 P_roll = Mat3::Zero();
+  P_roll(0, 0) = s * s;
+  EXPECT_NEAR(lead_velocity_second_order_moment(x, P_roll).norm(), 0.0, 1e-12 * expected);
+}
+
+// Against Monte Carlo for a general attitude covariance (correlated roll, pitch and heading
+// of degrees, a pitched and banked lead): 200,000 draws of a a^T. The estimator of a fourth
+// moment of a Gaussian has a relative standard deviation of about sqrt(96 / 9) / sqrt(N) =
+// 0.73% per entry on the diagonal; 4% is over five of them (fixed seed).
+TEST(FilterModel, SecondOrderLeadVelocityMomentMatchesMonteCarlo) {
+  const Vec3 p_e = geo::lla_to_ecef({39.78 * kDegToRad, -84.05 * kDegToRad, 7620.0});
+  NominalState x = lead_north_at_200(p_e);
+  x.lead.rpy_rad = Vec3(3.0, 2.0, 40.0) * kDegToRad;
+  x.lead.v_L_L = Vec3(195.0, 2.0, 8.0);
+  Mat3 L;
+  L << 1.0, 0.0, 0.0, 0.3, 1.5, 0.0, -0.4, 0.2, 4.0;
+  const Mat3 P = (L * kDegToRad) * (L * kDegToRad).transpose();
+  const Mat3 m = lead_velocity_second_order_moment(x, P);
+
+  const Mat3 E = detail::euler_rate_matrix(x.lead.rpy_rad);
+  const Vec3 u = x.lead.C_L_nL() * x.lead.v_L_L;
+  std::mt19937_64 rng(20);
+  std::normal_distribution<double> n(0.0, 1.0);
+  Mat3 mc = Mat3::Zero();
+  const int N = 200000;
+  for (int i = 0; i < N; ++i) {
+    const Vec3 eps = (L * kDegToRad) * Vec3(n(rng), n(rng), n(rng));
+    const Vec3 phi = E * eps;
+    const Vec3 a = 0.5 * (phi * phi.dot(u) - phi.squaredNorm() * u);
+    mc += a * a.transpose() / N;
+  }
+  // The lead at the wing: no rotation between their NED frames.
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(m(i, i), mc(i, i), 0.04 * mc(i, i)) << i;
+  }
+  EXPECT_NEAR(m(0, 1), mc(0, 1), 0.04 * std::sqrt(mc(0, 0) * mc(1, 1)));
+  EXPECT_NEAR(m(0, 2), mc(0, 2), 0.04 * std::sqrt(mc(0, 0) * mc(2, 2)));
+  EXPECT_NEAR(m(1, 2), mc(1, 2), 0.04 * std::sqrt(mc(1, 1) * mc(2, 2)));
 }
 
 }  // namespace

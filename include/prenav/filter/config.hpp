@@ -112,6 +112,10 @@ struct FilterConfig {
   // Relinearisations of a relative-pose update at most (iterated EKF; 1: the plain EKF update);
   // it stops as soon as the update is linear to 0.1 measurement sigma (ekf.cpp).
   int update_iterations = 5;
+  // The second-order term of the lead's velocity rotation in the covariance (issue 20, s.4;
+  // model.hpp lead_velocity_second_order_moment): off, the covariance is (3.20)'s first order
+  // only and an acquisition's heading error of degrees leaves its along-track drift unmodelled.
+  bool second_order_lead_velocity = true;
   LeadModelConfig lead;
   ins::ImuErrorModel imu;  // wing IMU (3.1)-(3.4); scale factors are not estimated
   InitialUncertainty initial;

@@ -106,6 +106,7 @@ class RelativeNavFilter {
     Mat24xC P_xc = Mat24xC::Zero();
     MatC P_cc = MatC::Zero();
     double pending_dt_s = 0.0;
+    double unaided_s = 0.0;
     Vec3 dv_n_sum = Vec3::Zero();
     Mat3 C_e_n = Mat3::Identity();
     int covariance_repairs = 0;
@@ -142,6 +143,9 @@ class RelativeNavFilter {
   MatC P_cc_ = MatC::Zero();
   VecC consider_decay_per_s_ = VecC::Zero();  // 1 / tau of the Gauss-Markov ones, else 0
   double pending_dt_s_ = 0.0;
+  // Time since the last applied update: the lead's second-order velocity error drifts the
+  // position linearly over it (propagate_covariance).
+  double unaided_s_ = 0.0;
   Vec3 dv_n_sum_ = Vec3::Zero();   // integral of the specific force in n over the pending time
   Mat3 C_e_n_ = Mat3::Identity();  // NED at the wing, refreshed at each covariance step
   int covariance_repairs_ = 0;
