@@ -1,6 +1,6 @@
 # One library; each stage is a folder (geo ins dynamics filter render vision update sim io).
 # Sources are collected per folder so a new file in a stage needs no edit here.
-set(PRENAV_STAGES geo io ins dynamics filter render vision update nav eval sim replay capi)
+set(PRENAV_STAGES geo io ins dynamics filter render vision update nav eval sim replay viz capi)
 set(PRENAV_SOURCES "")
 foreach(stage IN LISTS PRENAV_STAGES)
   file(GLOB stage_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${stage}/*.cpp)

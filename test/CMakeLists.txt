@@ -4,7 +4,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-set(PRENAV_TEST_STAGES geo io ins dynamics filter render vision update nav eval replay sim apps)
+set(PRENAV_TEST_STAGES geo io ins dynamics filter render vision update nav eval replay sim viz apps)
 foreach(stage IN LISTS PRENAV_TEST_STAGES)
   file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${stage}/*_test.cpp)
   foreach(test_source IN LISTS tests)

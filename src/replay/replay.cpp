@@ -78,7 +78,7 @@ eval::EnsembleInfo replay_info(const ReplayConfig& config, const io::Dataset& da
 }
 
 ReplayEngine::ReplayEngine(ReplayConfig config, const io::Dataset& data,
-                           nav::MeasurerFactory measure)
+                           nav::MeasurerFactory measure, const FactoryWrapper& wrap)
     : config_(std::move(config)), data_(data), factory_(std::move(measure)) {
   nav::NavigatorConfig& n = config_.navigator;
   if (data_.camera) {
@@ -88,6 +88,7 @@ ReplayEngine::ReplayEngine(ReplayConfig config, const io::Dataset& data,
   n.has_image = n.has_image && data_.camera.has_value();
   n.mode = config_.realtime ? nav::WorkerMode::kThread : nav::WorkerMode::kSynchronous;
   if (n.has_image && !factory_) factory_ = nav::image_measurer_factory(n.image);
+  if (wrap && factory_) factory_ = wrap(std::move(factory_));
   if (config_.realtime && config_.image_delay_s > 0.0 && factory_) {
     factory_ = [inner = factory_, delay = config_.image_delay_s] {
       return std::make_unique<DelayedMeasurer>(inner(), delay);

@@ -289,8 +289,14 @@ RunResult MonteCarlo::run(int run_index, io::DatasetWriter& dataset) const {
   return run_with(run_index, rig.get(), nullptr, &dataset);
 }
 
+RunResult MonteCarlo::run(int run_index, const RunObserver& observer,
+                          io::DatasetWriter* dataset) const {
+  const std::unique_ptr<SensorRig> rig = make_rig();
+  return run_with(run_index, rig.get(), nullptr, dataset, &observer);
+}
+
 RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<bool>* interrupt,
-                               io::DatasetWriter* dataset) const {
+                               io::DatasetWriter* dataset, const RunObserver* observer) const {
   const Scenario& s = scenario_;
   const filter::MatC consider_P = s.filter.consider.covariance();
   RunResult out;
@@ -342,8 +348,16 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
   filter::NominalState x0 = filter::boxplus(T.initial, -dx0);
   // Recording: the estimate starts from the initial state as the dataset holds it.
   if (dataset != nullptr) x0 = dataset->write_initial_state(x0, &P0);
+  // A watched run measures through the observer's wrapper (which forwards every call).
+  std::unique_ptr<nav::FrameMeasurer> watched;
+  if (observer != nullptr && observer->wrap && rig != nullptr) {
+    watched = observer->wrap(rig->measurer());
+  }
   nav::RelativeNavigator nav(navigator_config(s), x0, P0, {},
-                             rig != nullptr ? rig->measurer() : nullptr);
+                             watched          ? watched.get()
+                             : rig != nullptr ? rig->measurer()
+                                              : nullptr);
+  double frame_t_s = kNaN;  // the capture time of this epoch's frame
   ins::ImuSimulator imu(s.filter.imu, stream_seed(out.run_seed, kImuStream));
   std::mt19937_64 sensor_rng(stream_seed(out.run_seed, kSensorStream));
   // Faults draw from their own stream: a scenario without faults is unchanged by them.
@@ -392,8 +406,10 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
     // mount, with the frame's jitter): the search's own error.
     std::optional<geo::RelativePoseMeasurement> measured;
     geo::RelativePose meas_truth = T.pose[e];
+    frame_t_s = kNaN;
     if (ep.sensor) {
       const double t_s = nav.filter().nominal().wing.t_s;
+      frame_t_s = t_s;
       fault = faults.any() ? draw_frame_fault(faults, t_s - T.t0_s, fault_rng) : FrameFault::kNone;
       // A pose sensor has no pixels to occlude.
       if (fault == FrameFault::kOccluded && s.sensor == SensorKind::kSynthetic) {
@@ -497,6 +513,9 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
     row.latency_ms = latency_ms;
     row.vision_ok = nav.health().vision_ok ? 1.0 : 0.0;
     if (measured) eval::set_measurement(row, *measured, meas_truth, consider_P);
+    if (observer != nullptr && observer->on_row) {
+      observer->on_row(row, est, T.solution[e], nav.filter().nominal().wing, frame_t_s);
+    }
     out.samples.push_back(row);
   }
   return out;

@@ -735,9 +735,19 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
   r.final_score = L.cost;
   r.correlation = correlation(L.model, final_frame(final_roi.rect));
   double inl = 0.0, all = 0.0;
+  r.downweighted = cv::Mat::zeros(levels[final_level]->tile_size(), CV_8U);
   for (Eigen::Index i = 0; i < L.r.size(); ++i) {
     all += final_roi.mult(i);
-    if (L.w(i) > 0.5f * final_roi.mult(i)) inl += final_roi.mult(i);
+    if (L.w(i) > 0.5f * final_roi.mult(i)) {
+      inl += final_roi.mult(i);
+    } else if (L.valid(i) > 0.0f) {
+      // A grid pixel stands for the kGrid x kGrid block about it.
+      const auto u = static_cast<std::size_t>(i);
+      const int half = final_roi.mult(i) > 1.0f ? kGrid / 2 : 0;
+      const cv::Rect cell(final_roi.rect.x + final_roi.xs[u] - half,
+                          final_roi.rect.y + final_roi.ys[u] - half, 2 * half + 1, 2 * half + 1);
+      r.downweighted(cell & cv::Rect(cv::Point(), r.downweighted.size())).setTo(255);
+    }
   }
   const double dof = std::max(1.0, L.wsum - kDof - L.p);
   r.residual_sigma = std::sqrt(L.wrr / dof);

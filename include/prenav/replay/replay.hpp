@@ -88,7 +88,11 @@ using RowCallback = std::function<void(const eval::RunSample&, std::int64_t, con
 class ReplayEngine {
  public:
   /// `measure` empty: nav::image_measurer_factory of the config's image when it has a model.
-  ReplayEngine(ReplayConfig config, const io::Dataset& data, nav::MeasurerFactory measure = {});
+  /// `wrap`, when given, is applied to that factory once the dataset's camera is in it (a
+  /// recorder for display: viz::recording_factory).
+  using FactoryWrapper = std::function<nav::MeasurerFactory(nav::MeasurerFactory)>;
+  ReplayEngine(ReplayConfig config, const io::Dataset& data, nav::MeasurerFactory measure = {},
+               const FactoryWrapper& wrap = {});
 
   /// Replay the whole dataset. `on_row` sees each row as it is logged (with its time and the
   /// estimate it came from). Under the fail policy a bad record throws io::DatasetError after

@@ -11,6 +11,7 @@
 // (non-deterministic) quantities are the update latencies.
 #include <prenav/eval/run_log.hpp>
 #include <prenav/eval/summary.hpp>
+#include <prenav/nav/navigator.hpp>
 #include <prenav/sim/scenario.hpp>
 
 #include <atomic>
@@ -47,6 +48,18 @@ class TruthTables;
 /// the thread that uses it, reused for its runs.
 class SensorRig;
 
+/// What one run shows as it goes (prenav_sim --overlay, --mcap). Neither changes the run:
+/// `wrap` gets the run's image measurer and returns one that forwards to it (a recorder);
+/// `on_row` sees every logged row with the estimate it came from, the truth at its epoch,
+/// the receiver's estimated state and the capture time of the row's frame.
+struct RunObserver {
+  std::function<std::unique_ptr<nav::FrameMeasurer>(nav::FrameMeasurer*)> wrap;
+  std::function<void(const eval::RunSample&, const nav::Solution&,
+                     const filter::RelativeNavSolution& truth, const ins::NavState& receiver,
+                     double frame_t_s)>
+      on_row;
+};
+
 class MonteCarlo {
  public:
   explicit MonteCarlo(Scenario scenario);
@@ -62,6 +75,9 @@ class MonteCarlo {
   /// scenario reproduces the returned run (issue 7). The writer must be made with
   /// replay.hpp's imu_sensor_info / camera_sensor_info of this scenario.
   eval::RunResult run(int run_index, io::DatasetWriter& dataset) const;
+  /// One run watched by `observer` (and recorded as a dataset too when `dataset` is given).
+  eval::RunResult run(int run_index, const RunObserver& observer,
+                      io::DatasetWriter* dataset = nullptr) const;
 
   /// The runs `run_indices`, on `threads` threads. `on_done` is called once per finished run,
   /// serialised (one at a time), from the worker threads. Results come back in the order of
@@ -79,7 +95,8 @@ class MonteCarlo {
  private:
   eval::RunResult run_with(int run_index, SensorRig* rig,
                            const std::atomic<bool>* interrupt = nullptr,
-                           io::DatasetWriter* dataset = nullptr) const;
+                           io::DatasetWriter* dataset = nullptr,
+                           const RunObserver* observer = nullptr) const;
   std::unique_ptr<SensorRig> make_rig() const;
   Scenario scenario_;
   std::unique_ptr<TruthTables> truth_;

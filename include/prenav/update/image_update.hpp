@@ -269,6 +269,11 @@ struct UpdateResult {
   double inlier_fraction = std::numeric_limits<double>::quiet_NaN();  // direct: weight > 0.5
   // The occlusion check of the final pose (NaN when the search failed before it).
   double unexplained_fraction = std::numeric_limits<double>::quiet_NaN();
+  // Direct search, once its final fit ran: the pixels that fit down-weighted (IRLS weight
+  // below half: clouds at an edge, parts the model lacks, occluders), 255 in a CV_8U mask at
+  // the finest level's resolution; empty otherwise. Shown by viz/overlay.hpp, never read by
+  // the estimator.
+  cv::Mat downweighted;
   bool ok() const { return status == UpdateStatus::kOk; }
 };
 
