@@ -3,6 +3,7 @@
 //
 //   prenav_replay DATASET --config CONFIG.yaml [--out DIR] [--realtime] [--speed X]
 //                 [--image-delay S] [--bad-input fail|skip] [--no-plots]
+//                 [--overlay DIR [--overlay-png] [--overlay-fps F]] [--mcap FILE]
 //
 // Writes DIR/estimate_tum.txt (the tanker's pose relative to the receiver body, TUM format,
 // one line per logged epoch, flushed into its temporary as it goes and renamed into place when
@@ -18,6 +19,8 @@
 // results of the data before it are written), 1 any other failure, 128 + the signal after
 // SIGINT or SIGTERM (130, 143): the rows computed until then are written, the summary marked
 // "partial": true.
+// --overlay DIR and --mcap FILE (offline replays only) show what the image update saw and did
+// with each frame (viz/visualiser.hpp); they change no estimate.
 #include <prenav/eval/run_log.hpp>
 #include <prenav/eval/summary.hpp>
 #include <prenav/io/atomic_file.hpp>
@@ -26,6 +29,7 @@
 #include <prenav/io/tum.hpp>
 #include <prenav/nav/outputs.hpp>
 #include <prenav/render/egl_context.hpp>
+#include <prenav/render/model.hpp>
 #include <prenav/replay/replay.hpp>
 #include <prenav/sim/scenario.hpp>
 
@@ -33,6 +37,7 @@
 #include <fmt/core.h>
 
 #include "cli.hpp"
+#include "viz_cli.hpp"
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -75,6 +80,13 @@ double quantile(std::vector<double> v, double q) {
   const auto i = static_cast<std::size_t>(pos);
   const std::size_t j = std::min(i + 1, v.size() - 1);
   return v[i] + (pos - static_cast<double>(i)) * (v[j] - v[i]);
+}
+
+int nc_width(const prenav::replay::ReplayConfig& c) {
+  return c.navigator.image.renderer.camera.width;
+}
+int nc_height(const prenav::replay::ReplayConfig& c) {
+  return c.navigator.image.renderer.camera.height;
 }
 
 json number_or_null(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
@@ -218,8 +230,18 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"tanker", "receiver"}));
   app.add_flag("--no-plots", no_plots, "skip the PNG plots");
   app.add_option("--plot-script", plot_script, "the matplotlib script that draws the plots");
+  prenav::apps::VizCli viz_cli;
+  prenav::apps::add_viz_options(app, viz_cli);
   if (const auto status = prenav::apps::parse_arguments(app, argc, argv)) {
     return *status;
+  }
+  const bool show = viz_cli.options.any();
+  if (show && realtime) {
+    // A frame's outcome is known when its row is logged only offline.
+    fmt::print(stderr,
+               "prenav_replay: --overlay and --mcap need the offline replay (no "
+               "--realtime)\n");
+    return kBadInput;
   }
 
   auto read = prenav::apps::read_config("prenav_replay", config_path, [&] {
@@ -256,6 +278,12 @@ int main(int argc, char** argv) {
     fmt::print(stderr, "prenav_replay: {}\n", *why);
     return kBadInput;
   }
+  if (show) {
+    if (const auto why = prenav::apps::check_viz(viz_cli)) {
+      fmt::print(stderr, "prenav_replay: {}\n", *why);
+      return kBadInput;
+    }
+  }
 
   // The direct search draws one small tile per iteration: fastest rasterised in the calling
   // thread (render::set_software_raster_threads; the user's LP_NUM_THREADS wins).
@@ -272,6 +300,10 @@ int main(int argc, char** argv) {
   // that cannot load, a stream path that cannot be written) leaves the previous files whole.
   std::unique_ptr<prenav::io::TumWriter> tum;
   std::unique_ptr<LineFile> mavlink, ros;
+  // The display (--overlay, --mcap): the image update's records of each frame.
+  std::shared_ptr<prenav::viz::FrameRecords> records;
+  std::unique_ptr<prenav::viz::Visualiser> viz;
+  if (show) records = std::make_shared<prenav::viz::FrameRecords>();
   const auto commit_streams = [&] {
     if (tum) tum->commit();
     if (mavlink) mavlink->commit();
@@ -280,7 +312,25 @@ int main(int argc, char** argv) {
   try {
     // What can fail early first (the model and its sidecar: the engine loads them), then the
     // outputs.
-    engine = std::make_unique<prenav::replay::ReplayEngine>(config, data);
+    prenav::replay::ReplayEngine::FactoryWrapper wrap;
+    if (show) {
+      wrap = [records](prenav::nav::MeasurerFactory f) {
+        return prenav::viz::recording_factory(std::move(f), records);
+      };
+    }
+    engine = std::make_unique<prenav::replay::ReplayEngine>(config, data,
+                                                            prenav::nav::MeasurerFactory{}, wrap);
+    if (show) {
+      const prenav::nav::NavigatorConfig& nc = engine->config().navigator;
+      if (!nc.has_image) {
+        throw BadArgument(
+            "--overlay/--mcap: the configuration has no image update (no model to "
+            "draw, or the dataset has no camera)");
+      }
+      viz = std::make_unique<prenav::viz::Visualiser>(
+          viz_cli.options, records, prenav::render::load_model(nc.image.model_path),
+          nc.image.renderer, nc.filter.camera, config.name, "truth");
+    }
     if (!mavlink_path.empty()) {
       mavlink = std::make_unique<LineFile>(mavlink_path, "--mavlink-odometry",
                                            prenav::nav::csv_header(prenav::nav::MavlinkOdometry{}));
@@ -310,8 +360,41 @@ int main(int argc, char** argv) {
                                    : prenav::nav::OdometrySubject::kTankerFromReceiver;
     std::signal(SIGINT, prenav_apps_on_signal);
     std::signal(SIGTERM, prenav_apps_on_signal);
+    // The display's cursors into the truth and the images (rows come in time order).
+    std::size_t next_truth = 0, next_image = 0;
+    std::optional<std::int64_t> t0_ns;
+    const auto show_row = [&](const prenav::eval::RunSample& row, std::int64_t t_ns,
+                              const prenav::nav::Solution& est) {
+      if (!t0_ns) t0_ns = t_ns;
+      while (next_truth < data.truth.size() && data.truth[next_truth].t_ns < t_ns) ++next_truth;
+      while (next_image < data.images.size() && data.images[next_image].t_ns < t_ns) ++next_image;
+      std::optional<prenav::filter::RelativeNavSolution> truth;
+      const prenav::ins::NavState* receiver = nullptr;
+      if (next_truth < data.truth.size() && data.truth[next_truth].t_ns == t_ns) {
+        truth = prenav::replay::truth_solution(data.truth[next_truth]);
+        receiver = &data.truth[next_truth].wing.nav;
+      }
+      prenav::viz::VizRow v;
+      v.t_ns = t_ns;
+      v.t_s = prenav::io::to_s(t_ns - *t0_ns);
+      v.frame_t_s = prenav::io::to_s(t_ns);
+      v.sample = &row;
+      v.estimate = &est;
+      v.truth = truth ? &*truth : nullptr;
+      v.receiver = receiver;
+      if (row.status != prenav::nav::FrameOutcome::kNone && next_image < data.images.size() &&
+          data.images[next_image].t_ns == t_ns) {
+        prenav::io::DataIssue issue;
+        v.pixels = prenav::io::read_image(
+            data.images[next_image], data.root + "/cam0/data.csv",
+            cv::Size(nc_width(engine->config()), nc_height(engine->config())), &issue);
+      }
+      viz->row(v);
+    };
     const prenav::replay::ReplayResult r = engine->run(
-        [&](const prenav::eval::RunSample&, std::int64_t t_ns, const prenav::nav::Solution& est) {
+        [&](const prenav::eval::RunSample& row, std::int64_t t_ns,
+            const prenav::nav::Solution& est) {
+          if (viz) show_row(row, t_ns, est);
           tum->write(t_ns, est.relative.p_LW_W_m, est.relative.C_L_W);
           if (mavlink) {
             mavlink->line(prenav::nav::csv_line(
@@ -326,6 +409,20 @@ int main(int argc, char** argv) {
     }
     commit_streams();
     write_results(out, engine->config(), data, r, wall(), realtime, "");
+    if (viz) {
+      viz->finish();
+      if (!viz_cli.options.overlay_dir.empty()) {
+        fmt::print("prenav_replay: overlay of {} frames in {}\n", viz->overlay_frames(),
+                   viz->video_path());
+      }
+      if (!viz_cli.options.mcap_path.empty()) {
+        if (!prenav::apps::write_mcap("prenav_replay", viz_cli,
+                                      (fs::path(out) / "summary.json").string())) {
+          return 1;
+        }
+        fmt::print("prenav_replay: MCAP written to {}\n", viz_cli.options.mcap_path);
+      }
+    }
     fmt::print("prenav_replay: {} rows, {} of {} images applied, {} bad records skipped\n",
                r.run.samples.size(), r.updates_applied, r.images, r.skipped.size());
     std::string outcomes;
