@@ -3,11 +3,16 @@
 //   prenav_sim [CONFIG.yaml] [--runs N] [--seed S] [--out DIR] [--threads T] [--shard I/N]
 //   prenav_sim --merge DIR... [--out DIR]
 //   prenav_sim [CONFIG.yaml] --write-dataset DIR [--runs N] [--seed S] [--out DIR]
+//   prenav_sim [CONFIG.yaml] --overlay DIR [--overlay-png] [--mcap FILE] [...]
 //
 // --write-dataset DIR runs one run (the first selected: run 0, or the shard's first) recorded
 // as an ASL/EuRoC dataset in DIR (io/dataset.hpp: IMU, the frames the image update saw, truth,
 // initial state); `prenav_replay DIR --config CONFIG.yaml` reproduces that run's estimates.
 // With it --runs N > 1 is refused (exit 2): a dataset is one run.
+//
+// --overlay DIR and --mcap FILE show the first selected run (viz/visualiser.hpp: the overlay
+// video, the MCAP file); it runs first, on the calling thread, the others as usual after it.
+// Its estimates are those of the run without them (the recorder forwards every call).
 //
 // Per run DIR/runs/run_NNNN.csv (written as soon as the run finishes), then DIR/summary.json
 // and the plots DIR/plots/*.png (scripts/plot_sim.py, matplotlib). Exit status: 0 done,
@@ -23,6 +28,7 @@
 #include <prenav/io/dataset.hpp>
 #include <prenav/io/dataset_writer.hpp>
 #include <prenav/render/egl_context.hpp>
+#include <prenav/render/model.hpp>
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/progress.hpp>
 #include <prenav/sim/scenario.hpp>
@@ -31,8 +37,10 @@
 #include <fmt/core.h>
 
 #include "cli.hpp"
+#include "viz_cli.hpp"
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
@@ -70,6 +78,42 @@ std::string shell_quote(const std::string& s) {
 
 // The plots come from matplotlib in scripts/plot_sim.py, run by the Debian interpreter that
 // install-deps.sh gave python3-matplotlib.
+// Run `run_index` watched (--overlay, --mcap): its result appended to `results`, the
+// visualiser returned for finish().
+std::unique_ptr<prenav::viz::Visualiser> watched_run(const prenav::sim::MonteCarlo& mc,
+                                                     int run_index,
+                                                     const prenav::viz::VizOptions& options,
+                                                     std::vector<prenav::eval::RunResult>* results,
+                                                     prenav::io::DatasetWriter* dataset = nullptr) {
+  const prenav::sim::Scenario& s = mc.scenario();
+  const prenav::nav::NavigatorConfig nc = prenav::sim::navigator_config(s);
+  auto viz = std::make_unique<prenav::viz::Visualiser>(
+      options, nullptr, prenav::render::load_model(nc.image.model_path), nc.image.renderer,
+      nc.filter.camera, s.name + " run " + std::to_string(run_index), "estimate");
+  const std::shared_ptr<prenav::viz::FrameRecords> records = viz->records();
+  std::optional<double> t0_s;
+  prenav::sim::RunObserver observer;
+  observer.wrap = [records](prenav::nav::FrameMeasurer* m) {
+    return std::make_unique<prenav::viz::RecordingMeasurer>(m, records);
+  };
+  observer.on_row = [&](const prenav::eval::RunSample& row, const prenav::nav::Solution& est,
+                        const prenav::filter::RelativeNavSolution& truth,
+                        const prenav::ins::NavState& receiver, double frame_t_s) {
+    if (!t0_s) t0_s = row.t_s;
+    prenav::viz::VizRow v;
+    v.t_ns = static_cast<std::int64_t>(std::llround(row.t_s * 1e9));
+    v.t_s = row.t_s - *t0_s;
+    v.frame_t_s = frame_t_s;
+    v.sample = &row;
+    v.estimate = &est;
+    v.truth = &truth;
+    v.receiver = &receiver;
+    viz->row(v);
+  };
+  results->push_back(mc.run(run_index, observer, dataset));
+  return viz;
+}
+
 void make_plots(const std::string& out_dir, const std::string& script) {
   if (!fs::exists(script)) {
     fmt::print(stderr, "prenav_sim: no plot script at {}; plots skipped\n", script);
@@ -202,13 +246,16 @@ int main(int argc, char** argv) {
                  "record one run (the first selected) as an ASL/EuRoC dataset in this folder");
   app.add_flag("--no-plots", no_plots, "skip the PNG plots");
   app.add_option("--plot-script", plot_script, "the matplotlib script that draws the plots");
+  prenav::apps::VizCli viz_cli;
+  prenav::apps::add_viz_options(app, viz_cli);
   if (const auto status = prenav::apps::parse_arguments(app, argc, argv)) {
     return *status;
   }
+  const bool show = viz_cli.options.any();
 
   // ---- merge ------------------------------------------------------------------------------
   if (!merge_dirs.empty()) {
-    if (!config.empty() || !shard_text.empty() || runs || seed || !dataset_dir.empty()) {
+    if (!config.empty() || !shard_text.empty() || runs || seed || !dataset_dir.empty() || show) {
       fmt::print(stderr, "prenav_sim: --merge takes only shard folders (and --out)\n");
       return kBadInput;
     }
@@ -264,6 +311,13 @@ int main(int argc, char** argv) {
   }
   if (runs) scenario.runs = *runs;
   if (seed) scenario.seed = static_cast<std::uint64_t>(*seed);
+  if (show && scenario.sensor != prenav::sim::SensorKind::kImage) {
+    fmt::print(stderr,
+               "prenav_sim: --overlay and --mcap need an image scenario ({} has sensor "
+               "type {})\n",
+               config, scenario.sensor == prenav::sim::SensorKind::kNone ? "none" : "synthetic");
+    return kBadInput;
+  }
 
   std::vector<int> indices;
   prenav::eval::EnsembleInfo info = prenav::sim::ensemble_info(scenario);
@@ -312,6 +366,12 @@ int main(int argc, char** argv) {
       return kBadInput;
     }
   }
+  if (show) {
+    if (const auto why = prenav::apps::check_viz(viz_cli)) {
+      fmt::print(stderr, "prenav_sim: {}\n", *why);
+      return kBadInput;
+    }
+  }
   std::atomic<int> finished{0};
   try {
     if (dataset_dir.empty()) {
@@ -335,13 +395,27 @@ int main(int argc, char** argv) {
       bar.tick();
     };
     std::vector<prenav::eval::RunResult> results;
+    std::unique_ptr<prenav::viz::Visualiser> viz;
     if (!dataset_dir.empty()) {
       prenav::io::DatasetWriter writer(dataset_dir, prenav::sim::imu_sensor_info(scenario),
                                        prenav::sim::camera_sensor_info(scenario));
-      results.push_back(mc.run(indices.front(), writer));
+      if (show) {
+        viz = watched_run(mc, indices.front(), viz_cli.options, &results, &writer);
+      } else {
+        results.push_back(mc.run(indices.front(), writer));
+      }
       writer.close();
       write_csv(results.back());
       fmt::print("prenav_sim: run {} written as a dataset to {}\n", indices.front(), dataset_dir);
+    } else if (show) {
+      viz = watched_run(mc, indices.front(), viz_cli.options, &results);
+      write_csv(results.back());
+      const std::vector<int> rest(indices.begin() + 1, indices.end());
+      if (!rest.empty()) {
+        std::vector<prenav::eval::RunResult> more =
+            mc.run_all(rest, threads, write_csv, &g_interrupted);
+        for (auto& r : more) results.push_back(std::move(r));
+      }
     } else {
       results = mc.run_all(indices, threads, write_csv, &g_interrupted);
     }
@@ -366,6 +440,21 @@ int main(int argc, char** argv) {
                               summary["updates"].value("applied", 0) == 0;
     if (none_applied) summary["no_update_applied"] = true;
     prenav::eval::write_json((fs::path(out) / "summary.json").string(), summary);
+    if (viz) {
+      viz->finish();
+      if (!viz_cli.options.overlay_dir.empty()) {
+        fmt::print("prenav_sim: overlay of run {} ({} frames) in {}\n", indices.front(),
+                   viz->overlay_frames(), viz->video_path());
+      }
+      if (!viz_cli.options.mcap_path.empty()) {
+        if (!prenav::apps::write_mcap("prenav_sim", viz_cli,
+                                      (fs::path(out) / "summary.json").string())) {
+          return 1;
+        }
+        fmt::print("prenav_sim: MCAP of run {} written to {}\n", indices.front(),
+                   viz_cli.options.mcap_path);
+      }
+    }
     if (interrupted) {
       fmt::print(stderr,
                  "\nprenav_sim: interrupted ({}): {} of {} runs finished; their CSVs and a partial "
