@@ -4,9 +4,17 @@
     /usr/bin/python3 scripts/plot_sim.py OUT_DIR
 
 Reads OUT_DIR/runs/run_*.csv and OUT_DIR/summary.json and writes OUT_DIR/plots/:
-  position_error.png     relative position error in the wing body frame: the sample functions
-                         (blue dotted), the ensemble mean (green), mean +/- 1 sigma of the
-                         ensemble (red) and the filter's RMS 1-sigma (black dashed)
+  position_error.png     relative position error in the wing body frame, in two columns:
+                         acquisition (from the start to the ensemble's tracking start, full
+                         scale) and tracking (from the last run's first accepted frame on, the
+                         scale of the tracking error: samples beyond it are counted on the
+                         panel, not drawn off the page): the sample functions (blue dotted),
+                         the ensemble mean (green), mean +/- 1 sigma of the ensemble (red) and
+                         the filter's RMS 3 sigma (black dashed)
+  nis.png                each applied update's NIS (dots, one colour per run), the ensemble
+                         mean per frame, the 95% bounds of one sample and of the ensemble mean
+  update_status.png      per run (rows) and frame (columns): accepted, gated, no target, ...
+  index.html             one page with the summary table and every plot
   position_residuals.png position residuals N, E, D (estimate minus truth): samples and mean
   attitude_residuals.png relative attitude residuals roll, pitch, yaw: samples and mean
   nees.png               ensemble-mean NEES with its 95% chi-square bounds
@@ -22,10 +30,13 @@ import json
 import os
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.colors  # noqa: E402
+import matplotlib.patches  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -110,10 +121,8 @@ def main():
     os.makedirs(plots, exist_ok=True)
     first_update = 1.0 if len(t) > 1 else None
     sub = "%s, %d runs" % (name, len(runs))
-    figure(t, runs, ["err_x_m", "err_y_m", "err_z_m"], ["x (m)", "y (m)", "z (m)"],
-           "Relative position error, wing body frame (%s)" % sub,
-           os.path.join(plots, "position_error.png"), True,
-           ["sigma_x_m", "sigma_y_m", "sigma_z_m"], ylim_from=first_update)
+    t_track = tracking_start(t, runs)
+    acquisition_tracking(t, runs, t_track, sub, os.path.join(plots, "position_error.png"))
     figure(t, runs, ["res_n_m", "res_e_m", "res_d_m"], ["North (m)", "East (m)", "Down (m)"],
            "Position residuals, estimate minus truth (%s)" % sub,
            os.path.join(plots, "position_residuals.png"), False, ylim_from=first_update)
@@ -139,7 +148,160 @@ def main():
     plt.close(fig)
     if "pl_radial_m" in runs[0]:
         stanford_diagram(runs, sub, os.path.join(plots, "integrity_diagram.png"))
+    nis_plot(t, runs, summary, sub, os.path.join(plots, "nis.png"))
+    status_strip(t, runs, files, sub, os.path.join(plots, "update_status.png"))
+    from plot_page import write_page  # noqa: E402 (beside this script)
+    write_page(out, summary, t_track, sorted(os.listdir(plots)))
     return 0
+
+
+def tracking_start(t, runs):
+    """The time from which every run tracks: the latest run's first accepted frame (None when
+    a run never had one: then there is no tracking window for the ensemble)."""
+    latest = None
+    for r in runs:
+        ok = [i for i, st in enumerate(r["status"]) if st == "ok"]
+        if not ok:
+            return None
+        latest = t[ok[0]] if latest is None else max(latest, t[ok[0]])
+    return latest
+
+
+def acquisition_tracking(t, runs, t_track, sub, path):
+    keys = ["err_x_m", "err_y_m", "err_z_m"]
+    sigmas = ["sigma_x_m", "sigma_y_m", "sigma_z_m"]
+    labels = ["x (m)", "y (m)", "z (m)"]
+    two = t_track is not None and t_track < t[-1]
+    fig, axes = plt.subplots(3, 2 if two else 1, figsize=(12 if two else 8, 8), squeeze=False,
+                             gridspec_kw={"width_ratios": [1, 2.2]} if two else None)
+    for i, key in enumerate(keys):
+        samples = ensemble(runs, key)
+        fsig = ensemble(runs, sigmas[i])
+        three = 3.0 * np.sqrt((fsig ** 2).mean(axis=0))
+        end = np.searchsorted(t, t_track, side="right") + 1 if two else len(t)
+        ax = axes[i][0]
+        plot_samples(ax, t[:end], samples[:, :end], labels[i], True)
+        ax.plot(t[:end], three[:end], color="black", linestyle="--", linewidth=1.0,
+                label="filter $\\pm 3\\sigma$")
+        ax.plot(t[:end], -three[:end], color="black", linestyle="--", linewidth=1.0)
+        if not two:
+            continue
+        ax = axes[i][1]
+        sel = t >= t_track
+        ts, ss = t[sel], samples[:, sel]
+        plot_samples(ax, ts, ss, "", True)
+        ax.plot(ts, three[sel], color="black", linestyle="--", linewidth=1.0,
+                label="filter $\\pm 3\\sigma$ (RMS over runs)")
+        ax.plot(ts, -three[sel], color="black", linestyle="--", linewidth=1.0)
+        # The scale of the tracking error: the bulk of the samples (98%) and the typical 3
+        # sigma (the median over time); a run that slips for a few frames (2% of 30 runs x 60
+        # frames is 36 samples), and the ensemble's sigma while it does, show as a count on
+        # the panel instead of flattening the rest.
+        bulk = np.nanpercentile(np.abs(ss), 98.0) if np.isfinite(ss).any() else 1.0
+        sig = np.nanmedian(three[sel]) if np.isfinite(three[sel]).any() else 0.0
+        span = 1.25 * max(bulk, sig)
+        if span > 0:
+            ax.set_ylim(-span, span)
+            beyond = np.abs(ss) > span
+            if beyond.any():
+                ax.text(0.01, 0.03, "%d samples beyond the scale (largest %.3g m)"
+                        % (int(beyond.sum()), float(np.nanmax(np.abs(ss)))),
+                        transform=ax.transAxes, fontsize=8, color="darkred")
+    if two:
+        axes[0][0].set_title("acquisition (to %.0f s)" % t_track, fontsize=10)
+        axes[0][1].set_title("tracking (from %.0f s: every run's first accepted frame)" % t_track,
+                             fontsize=10)
+        axes[0][1].legend(loc="upper right", fontsize=7)
+    else:
+        axes[0][0].legend(loc="upper right", fontsize=7)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    fig.suptitle("Relative position error, wing body frame, true minus estimate (%s)" % sub,
+                 fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def nis_plot(t, runs, summary, sub, path):
+    nis = ensemble(runs, "nis")
+    if not np.isfinite(nis).any():
+        return
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    cmap = plt.get_cmap("tab20")
+    for k, row in enumerate(nis):
+        ok = np.isfinite(row)
+        ax.plot(t[ok], row[ok], ".", markersize=3, color=cmap(k % 20), alpha=0.7)
+    with np.errstate(invalid="ignore"):
+        count = np.isfinite(nis).sum(axis=0)
+        mean = np.where(count > 0, np.nansum(nis, axis=0) / np.maximum(count, 1), np.nan)
+    ax.plot(t, mean, color="black", linewidth=1.4, label="ensemble mean per frame")
+    n = summary.get("nis", {})
+    lo, hi = n.get("sample_lower", n.get("lower")), n.get("sample_upper", n.get("upper"))
+    if lo is not None and hi is not None:
+        ax.axhline(lo, color="red", linestyle="--", linewidth=1.0, label="95% of one sample")
+        ax.axhline(hi, color="red", linestyle="--", linewidth=1.0)
+    # The ensemble mean of a frame averages count samples: its own 95% bounds shrink with it.
+    if n.get("dof") and count.max() > 1:
+        try:
+            from scipy.stats import chi2  # optional: Debian python3-scipy
+            c = count.max()
+            ax.axhspan(chi2.ppf(0.025, n["dof"] * c) / c, chi2.ppf(0.975, n["dof"] * c) / c,
+                       color="green", alpha=0.12, label="95%% of the mean of %d" % c)
+        except ImportError:
+            pass
+    ax.axhline(n.get("dof", 6), color="grey", linewidth=0.8)
+    ax.set_yscale("log")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("NIS (6 dof)")
+    ax.set_title("NIS of the applied image updates (%s)" % sub, fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# nav/outcome.hpp's names: accepted green, refused by the gate orange, the search's failures
+# reds, frames not measured greys and blues.
+STATUS_COLOURS = {"ok": "#2ca02c", "gated": "#ff7f0e", "occluded": "#9467bd",
+                  "lost_target": "#d62728", "iteration_cap": "#8b0000",
+                  "all_tiles_empty": "#e377c2", "unobservable": "#bcbd22",
+                  "covariance_not_pd": "#000000", "no_target": "#7f7f7f",
+                  "repeated_frame": "#8c564b", "invalid_frame": "#393b79", "bad_image": "#5254a3",
+                  "dropout": "#17becf", "pending": "#c7c7c7", "dropped_busy": "#9edae5",
+                  "too_old": "#6b6ecf", "too_late": "#9c9ede", "none": "#ffffff"}
+
+
+def status_strip(t, runs, files, sub, path):
+    names = sorted({st for r in runs for st in r["status"]} - {"none"})
+    if not names:
+        return
+    order = [n for n in STATUS_COLOURS if n in names] + [n for n in names
+                                                         if n not in STATUS_COLOURS]
+    index = {n: i + 1 for i, n in enumerate(order)}
+    grid = np.array([[index.get(st, 0) for st in r["status"]] for r in runs])
+    colours = ["#ffffff"] + [STATUS_COLOURS.get(n, "#000000") for n in order]
+    cmap = matplotlib.colors.ListedColormap(colours)
+    fig, ax = plt.subplots(figsize=(11, 1.6 + 0.16 * len(runs)))
+    ax.imshow(grid, aspect="auto", interpolation="nearest", cmap=cmap, vmin=-0.5,
+              vmax=len(colours) - 0.5, extent=[t[0] - 0.5, t[-1] + 0.5, len(runs) - 0.5, -0.5])
+    labels = [os.path.basename(f)[4:8] for f in files]
+    step = max(1, len(runs) // 15)
+    ax.set_yticks(range(0, len(runs), step))
+    ax.set_yticklabels(labels[::step], fontsize=7)
+    ax.set_ylabel("run")
+    ax.set_xlabel("time (s)")
+    counts = {n: int((grid == index[n]).sum()) for n in order}
+    handles = [matplotlib.patches.Patch(color=STATUS_COLOURS.get(n, "#000000"),
+                                        label="%s (%d)" % ("accepted" if n == "ok" else n,
+                                                           counts[n])) for n in order]
+    ax.legend(handles=handles, fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5),
+              frameon=False)
+    ax.set_title("Image update per frame (%s)" % sub, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def stanford_diagram(runs, sub, path):
