@@ -204,8 +204,9 @@ def acquisition_tracking(t, runs, t_track, sub, path):
             ax.set_ylim(-span, span)
             beyond = np.abs(ss) > span
             if beyond.any():
-                ax.text(0.01, 0.03, "%d samples beyond the scale (largest %.3g m)"
-                        % (int(beyond.sum()), float(np.nanmax(np.abs(ss)))),
+                n = int(beyond.sum())
+                ax.text(0.01, 0.03, "%d sample%s beyond the scale (largest %.3g m)"
+                        % (n, "" if n == 1 else "s", float(np.nanmax(np.abs(ss)))),
                         transform=ax.transAxes, fontsize=8, color="darkred")
     if two:
         axes[0][0].set_title("acquisition (to %.0f s)" % t_track, fontsize=10)
