@@ -329,7 +329,7 @@ int main(int argc, char** argv) {
       }
       viz = std::make_unique<prenav::viz::Visualiser>(
           viz_cli.options, records, prenav::render::load_model(nc.image.model_path),
-          nc.image.renderer, nc.filter.camera, config.name, "truth");
+          nc.image.renderer, nc.filter.camera, config.name, "estimate");
     }
     if (!mavlink_path.empty()) {
       mavlink = std::make_unique<LineFile>(mavlink_path, "--mavlink-odometry",
@@ -369,11 +369,11 @@ int main(int argc, char** argv) {
       while (next_truth < data.truth.size() && data.truth[next_truth].t_ns < t_ns) ++next_truth;
       while (next_image < data.images.size() && data.images[next_image].t_ns < t_ns) ++next_image;
       std::optional<prenav::filter::RelativeNavSolution> truth;
-      const prenav::ins::NavState* receiver = nullptr;
       if (next_truth < data.truth.size() && data.truth[next_truth].t_ns == t_ns) {
         truth = prenav::replay::truth_solution(data.truth[next_truth]);
-        receiver = &data.truth[next_truth].wing.nav;
       }
+      // The receiver's pose as the estimator has it (its INS, corrected by the filter).
+      const prenav::ins::NavState receiver = engine->navigator()->filter().nominal().wing;
       prenav::viz::VizRow v;
       v.t_ns = t_ns;
       v.t_s = prenav::io::to_s(t_ns - *t0_ns);
@@ -381,7 +381,7 @@ int main(int argc, char** argv) {
       v.sample = &row;
       v.estimate = &est;
       v.truth = truth ? &*truth : nullptr;
-      v.receiver = receiver;
+      v.receiver = &receiver;
       if (row.status != prenav::nav::FrameOutcome::kNone && next_image < data.images.size() &&
           data.images[next_image].t_ns == t_ns) {
         prenav::io::DataIssue issue;

@@ -98,7 +98,8 @@ std::unique_ptr<prenav::viz::Visualiser> watched_run(const prenav::sim::MonteCar
   };
   observer.on_row = [&](const prenav::eval::RunSample& row, const prenav::nav::Solution& est,
                         const prenav::filter::RelativeNavSolution& truth,
-                        const prenav::ins::NavState& receiver, double frame_t_s) {
+                        const prenav::ins::NavState& receiver, double frame_t_s,
+                        const cv::Mat& frame) {
     if (!t0_s) t0_s = row.t_s;
     prenav::viz::VizRow v;
     v.t_ns = static_cast<std::int64_t>(std::llround(row.t_s * 1e9));
@@ -108,6 +109,7 @@ std::unique_ptr<prenav::viz::Visualiser> watched_run(const prenav::sim::MonteCar
     v.estimate = &est;
     v.truth = &truth;
     v.receiver = &receiver;
+    v.pixels = frame;
     viz->row(v);
   };
   results->push_back(mc.run(run_index, observer, dataset));

@@ -5,7 +5,8 @@ JSON and checked against its channel's JSON Schema (types of the declared fields
 schema does not declare, arrays' item counts). Prints one JSON object:
 
   {"ok": true, "messages": N, "channels": {TOPIC: {"schema": NAME, "schema_encoding": ...,
-   "message_encoding": ..., "count": N, "counted": N}}, "errors": [...]}
+   "message_encoding": ..., "fields": [the schema's top-level fields], "count": N,
+   "counted": N}}, "errors": [...]}
 
 and exits 0 when there is no error, 1 otherwise.
 
@@ -85,6 +86,7 @@ def main():
             out["channels"][ch.topic] = {
                 "schema": sc.name, "schema_encoding": sc.encoding,
                 "message_encoding": ch.message_encoding,
+                "fields": sorted(json.loads(sc.data).get("properties", {})),
                 "count": summary.statistics.channel_message_counts.get(cid, 0), "counted": 0}
         last = None
         for schema, channel, message in reader.iter_messages(log_time_order=False):

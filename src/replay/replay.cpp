@@ -124,6 +124,12 @@ ReplayResult ReplayEngine::run(const RowCallback& on_row, const std::atomic<bool
   nav::NavigatorConfig nc = c.navigator;
   nc.has_image = measuring;
   nav::RelativeNavigator nav(nc, x0, P0, factory_);
+  // navigator() while this run lasts (also when it throws).
+  struct Expose {
+    const nav::RelativeNavigator** slot;
+    ~Expose() { *slot = nullptr; }
+  } expose{&navigator_};
+  navigator_ = &nav;
 
   // Each frame's row: the frame reports (and revisions) land there.
   std::vector<std::size_t> frame_row;

@@ -407,6 +407,7 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
     std::optional<geo::RelativePoseMeasurement> measured;
     geo::RelativePose meas_truth = T.pose[e];
     frame_t_s = kNaN;
+    cv::Mat delivered_frame;  // for the observer
     if (ep.sensor) {
       const double t_s = nav.filter().nominal().wing.t_s;
       frame_t_s = t_s;
@@ -488,6 +489,7 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
           while (delivered.front().first < t_s - keep_s) delivered.pop_front();
         }
         const nav::FrameReport r = nav.feed_frame(t_s, frame);
+        if (observer != nullptr) delivered_frame = frame;
         if (r.measured) measured = r.measurement;
         meas_truth = T.pose[e].boxplus(jitter);
         status = r.outcome;
@@ -514,7 +516,8 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
     row.vision_ok = nav.health().vision_ok ? 1.0 : 0.0;
     if (measured) eval::set_measurement(row, *measured, meas_truth, consider_P);
     if (observer != nullptr && observer->on_row) {
-      observer->on_row(row, est, T.solution[e], nav.filter().nominal().wing, frame_t_s);
+      observer->on_row(row, est, T.solution[e], nav.filter().nominal().wing, frame_t_s,
+                       delivered_frame);
     }
     out.samples.push_back(row);
   }

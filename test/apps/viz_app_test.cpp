@@ -9,9 +9,11 @@
 #include <opencv2/videoio.hpp>
 
 #include "apps/app_runner.hpp"
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <sstream>
 #include <string>
@@ -158,6 +160,37 @@ TEST(VizApp, McapHoldsEveryChannelWithItsSchemaAndCount) {
       {"/log", {"foxglove.Log", images}},
       {"/summary", {"prenav.Summary", 1}}};
   EXPECT_EQ(j["channels"].size(), expected.size());
+  // The Foxglove layout README ships names only topics this file has, and only fields their
+  // schemas declare ("/status.err_m").
+  std::ifstream layout_file(std::string(PRENAV_SOURCE_DIR) + "/docs/foxglove_layout.json");
+  const nlohmann::json layout = nlohmann::json::parse(layout_file);
+  int named = 0;
+  const std::function<void(const nlohmann::json&)> walk = [&](const nlohmann::json& v) {
+    if (v.is_object()) {
+      for (const auto& [k, x] : v.items()) {
+        if (!k.empty() && k[0] == '/') {
+          EXPECT_TRUE(j["channels"].contains(k)) << "layout topic " << k;
+          ++named;
+        }
+        walk(x);
+      }
+    } else if (v.is_array()) {
+      for (const auto& x : v) walk(x);
+    } else if (v.is_string()) {
+      const std::string s = v.get<std::string>();
+      if (s.empty() || s[0] != '/') return;
+      const std::string topic = s.substr(0, s.find('.'));
+      ASSERT_TRUE(j["channels"].contains(topic)) << "layout path " << s;
+      if (s.size() > topic.size()) {
+        const std::vector<std::string> fields = j["channels"][topic]["fields"];
+        const std::string field = s.substr(topic.size() + 1);
+        EXPECT_NE(std::find(fields.begin(), fields.end(), field), fields.end()) << s;
+      }
+      ++named;
+    }
+  };
+  walk(layout);
+  EXPECT_GT(named, 8);
   for (const auto& [topic, want] : expected) {
     ASSERT_TRUE(j["channels"].contains(topic)) << topic;
     const nlohmann::json& c = j["channels"][topic];

@@ -140,6 +140,44 @@ TEST_P(DirectAt, GlareIsRefusedCloudsAreNot) {
   expect_within(c, truth(), 6.0, "clouds");
 }
 
+// The fit's down-weighted pixels (UpdateResult::downweighted, what the overlay tints): on a
+// same-model frame almost none; with clouds at the tanker's edges, the clouds. A cloud pixel
+// the fit sees is 20-60 levels off the model (the blurred blobs over a black sky) against a
+// robust scale of a few levels, so its Huber weight k / |t| is far below one half; the clean
+// frame's residuals are the rasterisation's, about the scale, and beyond 2k scales (weight
+// below one half) for a fraction of a percent of them.
+TEST_P(DirectAt, DownWeightedPixelsAreTheCloudsNotTheTanker) {
+  const cv::Mat clean = testing::tanker_frame(truth());
+  const UpdateResult c0 = track(clean, truth(), small_offset());
+  ASSERT_TRUE(c0.ok()) << c0.reason;
+  ASSERT_FALSE(c0.downweighted.empty());
+  cv::Mat clouds = clean.clone();
+  const cv::Mat sky = clean == 0;
+  cv::Mat blobs(clean.size(), CV_8U, cv::Scalar(0));
+  std::mt19937_64 rng(5);
+  std::uniform_int_distribution<int> ux(0, clean.cols - 1), uy(0, clean.rows - 1);
+  for (int k = 0; k < 25; ++k) {
+    cv::circle(blobs, cv::Point(ux(rng), uy(rng)), 12, cv::Scalar(60), cv::FILLED);
+  }
+  cv::GaussianBlur(blobs, blobs, cv::Size(), 4.0);
+  blobs.copyTo(clouds, sky);
+  const UpdateResult c = track(clouds, truth(), small_offset());
+  ASSERT_TRUE(c.ok()) << c.reason;
+  ASSERT_EQ(c.downweighted.type(), CV_8U);
+  // The mask is at the finest level's resolution: a whole divisor of the frame's.
+  ASSERT_EQ(clean.cols % c.downweighted.cols, 0);
+  EXPECT_EQ(clean.cols / c.downweighted.cols, clean.rows / c.downweighted.rows);
+  cv::Mat cloud_px;
+  cv::resize((blobs > 5) & sky, cloud_px, c.downweighted.size(), 0, 0, cv::INTER_NEAREST);
+  // Grown by a pixel: the level's blur spreads a cloud's edge by about one.
+  cv::dilate(cloud_px, cloud_px, cv::Mat());
+  const int marked = cv::countNonZero(c.downweighted);
+  const int on_clouds = cv::countNonZero(c.downweighted & cloud_px);
+  EXPECT_GT(marked, 20);
+  EXPECT_GT(on_clouds, 0.9 * marked) << on_clouds << " of " << marked;
+  EXPECT_LT(cv::countNonZero(c0.downweighted), 0.2 * marked);
+}
+
 INSTANTIATE_TEST_SUITE_P(Positions, DirectAt, ::testing::Values(0, 1),
                          [](const ::testing::TestParamInfo<int>& i) {
                            return i.param == 0 ? std::string("Precontact") : std::string("Contact");

@@ -102,12 +102,16 @@ class ReplayEngine {
   ReplayResult run(const RowCallback& on_row = {}, const std::atomic<bool>* stop = nullptr);
   const ReplayResult& partial() const { return result_; }
   const ReplayConfig& config() const { return config_; }
+  /// The navigator of the replay in progress (its filter's receiver state, say), for the row
+  /// callback; null outside run().
+  const nav::RelativeNavigator* navigator() const { return navigator_; }
 
  private:
   ReplayConfig config_;
   const io::Dataset& data_;
   nav::MeasurerFactory factory_;
   ReplayResult result_;
+  const nav::RelativeNavigator* navigator_ = nullptr;
 };
 
 /// The relative-navigation solution of a ground-truth record.

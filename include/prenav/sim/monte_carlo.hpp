@@ -14,6 +14,8 @@
 #include <prenav/nav/navigator.hpp>
 #include <prenav/sim/scenario.hpp>
 
+#include <opencv2/core.hpp>
+
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -51,12 +53,13 @@ class SensorRig;
 /// What one run shows as it goes (prenav_sim --overlay, --mcap). Neither changes the run:
 /// `wrap` gets the run's image measurer and returns one that forwards to it (a recorder);
 /// `on_row` sees every logged row with the estimate it came from, the truth at its epoch,
-/// the receiver's estimated state and the capture time of the row's frame.
+/// the receiver's estimated state, the capture time of the row's frame and the frame as
+/// delivered (empty without one, e.g. a dropout).
 struct RunObserver {
   std::function<std::unique_ptr<nav::FrameMeasurer>(nav::FrameMeasurer*)> wrap;
   std::function<void(const eval::RunSample&, const nav::Solution&,
                      const filter::RelativeNavSolution& truth, const ins::NavState& receiver,
-                     double frame_t_s)>
+                     double frame_t_s, const cv::Mat& frame)>
       on_row;
 };
 

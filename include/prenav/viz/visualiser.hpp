@@ -39,8 +39,8 @@ struct VizRow {
   const nav::Solution* estimate = nullptr;
   const filter::RelativeNavSolution* truth = nullptr;  // null: no truth at this row
   const ins::NavState* receiver = nullptr;             // null: unknown
-  // The frame's pixels when the caller has them and the image update did not record it (a
-  // frame refused before the search); empty otherwise.
+  // The frame as delivered, when the caller has it: drawn (without edges) when the image
+  // update did not record the frame (refused before the search); may be empty.
   cv::Mat pixels;
 };
 
