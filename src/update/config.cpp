@@ -141,6 +141,7 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
     dc.background_plane = d.get_bool_or("background_plane", dc.background_plane);
     dc.min_group_px = d.get_int_in_range_or("min_group_px", 1, 1000000, dc.min_group_px);
     dc.roi_margin_px = d.get_int_in_range_or("roi_margin_px", 0, 10000, dc.roi_margin_px);
+    dc.final_step_sigma = d.get_in_range_or("final_step_sigma", 0.0, 10.0, dc.final_step_sigma);
     dc.consider = d.get_bool_or("consider", dc.consider);
     d.finish();
   }

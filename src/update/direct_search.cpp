@@ -132,11 +132,40 @@ struct Linearisation {
   MatX CinvBt;  // (P^T W P)^-1 P^T W J, p x 6
 };
 
-// The ROI of a render (its 8-bit image and coverage mask) for a level.
-Roi make_roi(const cv::Mat& image, const cv::Mat& coverage, int margin_px, int reach_px,
+// What a render's coverage gives every later step, from one pass over its surface output
+// (instead of a channel copy, a threshold, a count, a bounding rect and a box, each a pass).
+struct Coverage {
+  int count = 0;              // covered pixels
+  cv::Rect box;               // their bounding rect (tile pixels)
+  Eigen::AlignedBox3f box_L;  // the lead-frame box of the surface points seen
+  cv::Size tile;
+};
+
+Coverage coverage_of(const cv::Mat& surface) {
+  Coverage c;
+  c.tile = surface.size();
+  int x0 = surface.cols, y0 = surface.rows, x1 = -1, y1 = -1;
+  for (int y = 0; y < surface.rows; ++y) {
+    const auto* q = surface.ptr<cv::Vec4f>(y);
+    for (int x = 0; x < surface.cols; ++x) {
+      if (!(q[x][3] > 0.5f)) continue;
+      ++c.count;
+      x0 = std::min(x0, x);
+      x1 = std::max(x1, x);
+      y0 = std::min(y0, y);
+      y1 = std::max(y1, y);
+      c.box_L.extend(Eigen::Vector3f(q[x][0], q[x][1], q[x][2]));
+    }
+  }
+  if (c.count > 0) c.box = cv::Rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
+  return c;
+}
+
+// The ROI of a render (its 8-bit image and coverage) for a level.
+Roi make_roi(const cv::Mat& image, const Coverage& coverage, int margin_px, int reach_px,
              double sigma) {
-  const cv::Rect box = cv::boundingRect(coverage);
-  const cv::Rect tile(0, 0, coverage.cols, coverage.rows);
+  const cv::Rect box = coverage.box;
+  const cv::Rect tile(0, 0, coverage.tile.width, coverage.tile.height);
   Roi roi;
   const int grow = margin_px + reach_px;
   roi.rect =
@@ -173,6 +202,25 @@ Roi make_roi(const cv::Mat& image, const cv::Mat& coverage, int margin_px, int r
   }
   roi.mult = Eigen::Map<const VecXf>(mult.data(), static_cast<Eigen::Index>(mult.size()));
   return roi;
+}
+
+// The robust weights of a linearisation on ROI `from` carried to the pixels of ROI `to` (a new
+// ROI after the pose moved past the band's slack): each pixel's weight factor where `from`
+// had it, 1 where it did not, times its multiplicity in `to`. The fit then starts from the
+// weights it had converged to, as it does on an unchanged ROI, instead of from scratch.
+VecXf carry_weights(const Roi& from, const VecXf& w_from, const Roi& to, cv::Size tile) {
+  cv::Mat f(tile, CV_32F, cv::Scalar(-1.0f));
+  for (std::size_t k = 0; k < from.ys.size(); ++k) {
+    const auto i = static_cast<Eigen::Index>(k);
+    f.ptr<float>(from.rect.y + from.ys[k])[from.rect.x + from.xs[k]] = w_from(i) / from.mult(i);
+  }
+  VecXf w(static_cast<Eigen::Index>(to.ys.size()));
+  for (std::size_t k = 0; k < to.ys.size(); ++k) {
+    const auto i = static_cast<Eigen::Index>(k);
+    const float c = f.ptr<float>(to.rect.y + to.ys[k])[to.rect.x + to.xs[k]];
+    w(i) = (c < 0.0f ? 1.0f : c) * to.mult(i);
+  }
+  return w;
 }
 
 // A CV_32F image of ext's size, blurred and cropped to rect.
@@ -288,7 +336,7 @@ void fit_photometric(Linearisation* L, const Roi& roi, const std::vector<cv::Mat
 // and the normal equations. `w0`: starting weights of the photometric fit (the last
 // linearisation's on this ROI), or null.
 void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativePose& x,
-               const GeometryTile& gt, const cv::Mat& cov_mask, const cv::Mat& frame_blur,
+               const GeometryTile& gt, const Coverage& coverage, const cv::Mat& frame_blur,
                const Roi& roi, double sigma, Loss loss, double fixed_scale, const VecXf* w0,
                Linearisation* L) {
   const DirectConfig& dc = ctx.cfg.direct;
@@ -385,23 +433,11 @@ void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativeP
     L->coverage = cov(in_ext) > 0.5f;
   }
   L->silhouette_px = cv::countNonZero(L->coverage);
-  {
-    // The box of the covered surface points, in one pass over the tile (no channel split;
-    // the caller returned before this on a tile the model does not cover).
-    Eigen::AlignedBox3f box;
-    for (int y = 0; y < cov_mask.rows; ++y) {
-      const auto* m = cov_mask.ptr<std::uint8_t>(y);
-      const auto* q = gt.surface.ptr<cv::Vec4f>(y);
-      for (int x = 0; x < cov_mask.cols; ++x) {
-        if (m[x] != 0) box.extend(Eigen::Vector3f(q[x][0], q[x][1], q[x][2]));
-      }
-    }
-    L->box_L = box;
-  }
+  L->box_L = coverage.box_L;
   // The model touching the rect's edge (where the tile does not end) means the ROI is stale.
   {
-    const cv::Rect box = cv::boundingRect(cov_mask);
-    const cv::Rect tile(0, 0, cov_mask.cols, cov_mask.rows);
+    const cv::Rect box = coverage.box;
+    const cv::Rect tile(0, 0, coverage.tile.width, coverage.tile.height);
     L->touches = (box.x <= roi.rect.x && roi.rect.x > 0) ||
                  (box.y <= roi.rect.y && roi.rect.y > 0) ||
                  (box.br().x >= roi.rect.br().x && roi.rect.br().x < tile.width) ||
@@ -531,6 +567,18 @@ geo::Mat6xC consider_sensitivity(const Context& ctx, const Linearisation& L, con
   return B;
 }
 
+// The standard deviation per axis (pivot coordinates) of the image part of the R a search
+// ending at linearisation L would report (direct_search's end, before finish() adds the
+// floors and the model terms): what a step is compared with to be taken unconfirmed.
+Vec6 image_sigma(const Linearisation& L, const GaussNewtonConfig& gn, const DirectConfig& dc) {
+  const double dof = std::max(1.0, L.wsum - kDof - L.p);
+  const double sigma_r = std::max(std::sqrt(L.wrr / dof), dc.min_residual_sigma);
+  const Mat6 Ainv = L.A.inverse();
+  return (correlation_area(gn.blur_sigma_px.back()) * sigma_r * sigma_r * Ainv.diagonal())
+      .cwiseMax(0.0)
+      .cwiseSqrt();
+}
+
 // How far (the level's pixels) the image of the box's corners moves from pose a to pose b.
 double image_motion(const render::CameraIntrinsics& cam, const Eigen::AlignedBox3f& box,
                     const RelativePose& a, const RelativePose& b) {
@@ -626,6 +674,10 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
     bool converged = false;
     double last_step_in_h = 1e9;
     double moved_px = 0.0;  // the model's image motion since the ROI was made
+    int accepted = 0;       // steps accepted on this level
+    Roi prev_roi;           // the ROI before a rebuild and its last weights, carried over
+    VecXf prev_w, carried_w;
+    bool have_prev = false;
     for (int it = 0; it < gn.max_iterations[li] * 2; ++it) {
       const GeometryTile gt = renderer.render_geometry(x);
       r.render_s += gt.draw_s;
@@ -633,20 +685,20 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
       ++r.render_calls;
       ++r.tiles_rendered;
       ++r.iterations;
-      cv::Mat cov;
-      cv::extractChannel(gt.surface, cov, 3);
-      const cv::Mat cov_mask = cov > 0.5f;
-      if (cv::countNonZero(cov_mask) == 0) {
+      const Coverage coverage = coverage_of(gt.surface);
+      if (coverage.count == 0) {
         return empty_nominal(std::move(r), std::vector<double>(1, INFINITY), first);
       }
       if (!have_roi) {
-        roi = make_roi(gt.image, cov_mask, margin, reach, sigma);
+        roi = make_roi(gt.image, coverage, margin, reach, sigma);
         have_roi = true;
+        if (have_prev) carried_w = carry_weights(prev_roi, prev_w, roi, coverage.tile);
       }
       Linearisation L;
       const Clock score_clock;
-      linearise(ctx, renderer, x, gt, cov_mask, frame, roi, sigma, loss, scale,
-                have_acc ? &acc.w : nullptr, &L);
+      linearise(ctx, renderer, x, gt, coverage, frame, roi, sigma, loss, scale,
+                have_acc ? &acc.w : (have_prev ? &carried_w : nullptr), &L);
+      have_prev = false;
       r.score_s += score_clock.seconds();
       first = false;
       if (scale == 0.0) scale = L.scale;
@@ -706,9 +758,21 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
         break;
       }
       x = ctx.pivot.plus(x_acc, step);
+      ++accepted;
+      if (last_level && accepted >= 2 && dc.final_step_sigma > 0.0 &&
+          (step.cwiseAbs().array() < dc.final_step_sigma * image_sigma(acc, gn, dc).array())
+              .all()) {
+        // Short enough to take unconfirmed (DirectConfig::final_step_sigma).
+        x_acc = x;
+        converged = true;
+        break;
+      }
       // Past the band's slack the edges may leave it: a new ROI at the next render.
       moved_px += image_motion(renderer.tile_camera(), acc.box_L, x_acc, x);
       if (moved_px > kSlackPx) {
+        prev_roi = roi;
+        prev_w = acc.w;
+        have_prev = true;
         have_roi = false;
         have_acc = false;
         moved_px = 0.0;

@@ -2,6 +2,7 @@
 // frames are this file's fixture: each test changes one thing the direct search claims to
 // handle (the camera's gain and level per class of parts, a sky, an articulated boom, a
 // calibration error) and checks the claim against the exact answer.
+#include <prenav/geo/rotation.hpp>
 #include <prenav/geo/units.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/update/image_update.hpp>
@@ -12,6 +13,7 @@
 
 #include "update/test_poses.hpp"
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <random>
 #include <vector>
@@ -227,6 +229,73 @@ INSTANTIATE_TEST_SUITE_P(
     [](const ::testing::TestParamInfo<SensitivityCase>& i) { return std::string(i.param.name); });
 
 // Issue 21: the Huber scale taken as 0.6745 MAD instead of 1.4826 MAD was caught only by the
+// DirectConfig::final_step_sigma (issue 23): on the finest level a step shorter than half the
+// frame's standard deviation on every axis, solved on a linearisation that followed an
+// accepted step, is taken without the render that would only confirm it. Against the search
+// that renders every step (0), on tracking updates from the filter's steady-state prior
+// (0.1 m / 0.2 deg, the benchmark's tracking regime) on a frame with sensor noise (8 levels:
+// on a noise-free frame R is millimetres and the steps rarely fall under half of it; fixed
+// seeds): it must render fewer times in all, and land where that search lands. Bound on the
+// difference, per axis in the search's pivot coordinates: the confirming render either
+// rejects the step (that search then returns the pose the step started from: the difference
+// is the step) or accepts it and goes on from the same pose with Gauss-Newton steps that
+// contract (each shorter than the one before, so all after it sum to less than it): at most
+// the step, < 0.5 sigma of the image part of R, itself below R's sigma (the floors add to it).
+// Both must also be within 4 sigma of R of the truth (as above).
+TEST_P(DirectAt, AShortFinalStepIsTakenWithoutTheRenderThatWouldConfirmIt) {
+  cv::Mat frame = testing::tanker_frame(truth());
+  {
+    cv::Mat noise(frame.size(), CV_32F);
+    cv::theRNG().state = 2323;
+    cv::randn(noise, 0.0, 8.0);
+    cv::Mat f;
+    frame.convertTo(f, CV_32F);
+    f += noise;
+    f.convertTo(frame, CV_8U);  // saturates
+  }
+  UpdateConfig confirm = direct_config(), shortcut = direct_config();
+  confirm.direct.final_step_sigma = 0.0;
+  ASSERT_GT(shortcut.direct.final_step_sigma, 0.0);
+  ImageUpdater with_confirm(confirm, rig().pyramid->levels());
+  ImageUpdater with_shortcut(shortcut, rig().pyramid->levels());
+  const geo::Vec3 pivot = rig().pyramid->levels().back()->model_rotation_pivot_L_m().value();
+  const geo::Mat6 P = testing::diagonal_pose_covariance(0.1, 0.2);
+  std::mt19937_64 rng(23);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  int renders_confirm = 0, renders_shortcut = 0;
+  for (int draw = 0; draw < 6; ++draw) {
+    geo::Vec6 offset;
+    for (int k = 0; k < 6; ++k) offset(k) = std::sqrt(P(k, k)) * normal(rng);
+    const geo::RelativePose prior = truth().boxplus(offset);
+    const UpdateResult a = with_confirm.update(prior, P, frame);
+    const UpdateResult b = with_shortcut.update(prior, P, frame);
+    expect_within(a, truth(), 4.0, "every step rendered");
+    expect_within(b, truth(), 4.0, "short final step taken");
+    if (!a.ok() || !b.ok()) continue;
+    renders_confirm += a.render_calls;
+    renders_shortcut += b.render_calls;
+    // b = a moved by d in pivot coordinates: C_b = exp(dphi x) C_a,
+    // s_b = s_a + ds - (exp(dphi x) - I) C_a p (search.hpp, Pivot); R there: T^-1 R T^-T with
+    // T = [I (C p)x; 0 I].
+    const geo::RelativePose& pa = a.measurement.pose;
+    const geo::RelativePose& pb = b.measurement.pose;
+    const geo::Vec3 dphi = geo::log_so3(pb.C_L_c * pa.C_L_c.transpose());
+    const geo::Vec3 ds =
+        pb.s_c - pa.s_c + (geo::exp_so3(dphi) - geo::Mat3::Identity()) * pa.C_L_c * pivot;
+    geo::Vec6 d;
+    d << ds, dphi;
+    geo::Mat6 T_inv = geo::Mat6::Identity();
+    T_inv.block<3, 3>(0, 3) = -geo::skew(pb.C_L_c * pivot);
+    const geo::Mat6 R_pivot = T_inv * b.measurement.R * T_inv.transpose();
+    for (int k = 0; k < 6; ++k) {
+      EXPECT_LE(std::abs(d(k)), 0.5 * std::sqrt(R_pivot(k, k))) << "draw " << draw << " axis " << k;
+    }
+  }
+  std::printf("renders: %d with the short final step, %d with every step rendered\n",
+              renders_shortcut, renders_confirm);
+  EXPECT_LT(renders_shortcut, renders_confirm);
+}
+
 // R calibration and the image-consistency tests. The scale (robust_sigma, used by the direct
 // search for its weights and its R) must estimate the sigma of Gaussian residuals. For n
 // draws of N(0, sigma^2) the median of |x| is asymptotically normal about

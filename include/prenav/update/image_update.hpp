@@ -182,6 +182,16 @@ struct DirectConfig {
   // reach and this margin (full-resolution pixels) for the search's moves; within it every
   // pixel near an edge of the model and a 3 x 3 grid of the rest.
   int roi_margin_px = 24;
+  // On the finest level, after at least one accepted step there: a step shorter on every axis
+  // than this fraction of the standard deviation the frame gives that axis (the image part of
+  // R at the linearisation it was solved on) is taken without the render that would only
+  // confirm it; R and the rest come from that linearisation. What skipping the confirmation
+  // can cost is a fraction of the step (the one-render Jacobian's error), so under half a
+  // sigma it stays well inside R. A fixed step threshold would not: on noise-free frames,
+  // where R is millimetres, even 0.1 difference step unconfirmed raised the pooled NEES of
+  // r_calibration_test from 6.6 to 7.0. On realistic frames it saves a render and a
+  // linearisation in most updates. 0: every step is rendered and compared.
+  double final_step_sigma = 0.5;
   bool consider = true;  // fill RelativePoseMeasurement::B (filter.consider)
 };
 
