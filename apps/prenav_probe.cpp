@@ -8,9 +8,14 @@
 // good the search is apart from the filter. A frame that cannot be used (missing, undecodable,
 // the wrong size or format) is named with its cam0/data.csv line on stderr, counted in the
 // totals, and the rest are probed; the exit status is then 2 (bad input), else 0.
+// --export DIR writes what another tracker needs to run on the very same frames from the very
+// same starts (scripts/peer-m3t.sh): DIR/frames/<k>.png, the undistorted frame the update saw;
+// DIR/poses.csv, per probed frame its index, time, the true and the start pose (s_c in m,
+// C_L_c row-major), prenav's status and latency; DIR/camera.csv, the undistorted camera.
 #include <prenav/filter/config.hpp>
 #include <prenav/filter/state.hpp>
 #include <prenav/geo/units.hpp>
+#include <prenav/io/atomic_file.hpp>
 #include <prenav/io/dataset.hpp>
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/render/model.hpp>
@@ -22,11 +27,14 @@
 #include <CLI/CLI.hpp>
 #include <Eigen/Cholesky>
 #include <fmt/core.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "cli.hpp"
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <iostream>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -59,6 +67,7 @@ int main(int argc, char** argv) {
   double prior_m = 0.05, prior_deg = 0.1, offset = 1.0;
   std::uint64_t seed = 1;
   bool quiet = false;
+  std::string export_dir;
   app.add_option("scenario", scenario_path, "scenario YAML (its sensor.image and filter)")
       ->required();
   app.add_option("dataset", dataset_dir, "dataset folder with ground truth")->required();
@@ -72,6 +81,8 @@ int main(int argc, char** argv) {
       ->check(apps::nonnegative_number());
   app.add_option("--seed", seed, "start-error seed");
   app.add_flag("--quiet", quiet, "summary only");
+  app.add_option("--export", export_dir,
+                 "write the undistorted frames, true and start poses here (peer comparison)");
   if (auto rc = apps::parse_arguments(app, argc, argv)) return *rc;
 
   const auto scenario = apps::read_config("prenav_probe", scenario_path, [&] {
@@ -112,6 +123,32 @@ int main(int argc, char** argv) {
   int ok = 0, tried = 0, unusable = 0, no_truth = 0;
   std::vector<double> lat, ren;
   std::vector<int> iters;
+  // The export's table, committed (renamed into place) only when every frame is written.
+  std::unique_ptr<io::AtomicFile> poses;
+  if (!export_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(export_dir + "/frames", ec);
+    if (ec) {
+      std::cerr << "prenav_probe: --export " << export_dir << ": " << ec.message() << "\n";
+      return apps::kBadInput;
+    }
+    const render::CameraIntrinsics& c = ic.renderer.camera;
+    io::write_file_atomically(export_dir + "/camera.csv",
+                              fmt::format("fx_px,fy_px,cx_px,cy_px,width_px,height_px\n"
+                                          "{:.9g},{:.9g},{:.9g},{:.9g},{},{}\n",
+                                          c.fx, c.fy, c.cx, c.cy, c.width, c.height));
+    poses = std::make_unique<io::AtomicFile>(export_dir + "/poses.csv");
+    poses->write(
+        "k,t_ns,truth s_c_x,y,z (m),truth C_L_c row-major (9),start s_c_x,y,z,start C_L_c (9),"
+        "status,latency_ms\n");
+  }
+  const auto pose_text = [](const geo::RelativePose& p) {
+    std::string t = fmt::format("{:.9g},{:.9g},{:.9g}", p.s_c(0), p.s_c(1), p.s_c(2));
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) t += fmt::format(",{:.12g}", p.C_L_c(i, j));
+    }
+    return t;
+  };
   for (int k = first; k < static_cast<int>(data->images.size()) && k < first + count; ++k) {
     const io::ImageRecord& im = data->images[static_cast<std::size_t>(k)];
     const io::TruthRecord* tr = truth_at(*data, im.t_ns);
@@ -135,8 +172,17 @@ int main(int argc, char** argv) {
       continue;
     }
     ++tried;
-    const update::UpdateResult r =
-        updater.update(start, P, undistort.apply(frame), io::to_s(im.t_ns));
+    const cv::Mat undistorted = undistort.apply(frame);
+    const update::UpdateResult r = updater.update(start, P, undistorted, io::to_s(im.t_ns));
+    if (poses) {
+      const std::string png = fmt::format("{}/frames/{:06d}.png", export_dir, k);
+      if (!cv::imwrite(png, undistorted)) {
+        std::cerr << "prenav_probe: --export: cannot write " << png << "\n";
+        return apps::kBadInput;
+      }
+      poses->write(fmt::format("{},{},{},{},{},{:.3f}\n", k, im.t_ns, pose_text(truth),
+                               pose_text(start), update::status_name(r.status), 1e3 * r.latency_s));
+    }
     lat.push_back(1e3 * r.latency_s);
     ren.push_back(1e3 * (r.render_s + r.readback_s));
     iters.push_back(r.iterations);
@@ -167,6 +213,7 @@ int main(int argc, char** argv) {
           r.unexplained_fraction, r.iterations, 1e3 * r.latency_s);
     }
   }
+  if (poses) poses->commit();
   const auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
     return v.empty() ? NAN : v[v.size() / 2];
