@@ -133,14 +133,19 @@ int main(int argc, char** argv) {
       return apps::kBadInput;
     }
     const render::CameraIntrinsics& c = ic.renderer.camera;
-    io::write_file_atomically(export_dir + "/camera.csv",
-                              fmt::format("fx_px,fy_px,cx_px,cy_px,width_px,height_px\n"
-                                          "{:.9g},{:.9g},{:.9g},{:.9g},{},{}\n",
-                                          c.fx, c.fy, c.cx, c.cy, c.width, c.height));
-    poses = std::make_unique<io::AtomicFile>(export_dir + "/poses.csv");
-    poses->write(
-        "k,t_ns,truth s_c_x,y,z (m),truth C_L_c row-major (9),start s_c_x,y,z,start C_L_c (9),"
-        "status,latency_ms\n");
+    try {
+      io::write_file_atomically(export_dir + "/camera.csv",
+                                fmt::format("fx_px,fy_px,cx_px,cy_px,width_px,height_px\n"
+                                            "{:.9g},{:.9g},{:.9g},{:.9g},{},{}\n",
+                                            c.fx, c.fy, c.cx, c.cy, c.width, c.height));
+      poses = std::make_unique<io::AtomicFile>(export_dir + "/poses.csv");
+      poses->write(
+          "k,t_ns,truth s_c_x,y,z (m),truth C_L_c row-major (9),start s_c_x,y,z,start C_L_c "
+          "(9),status,latency_ms\n");
+    } catch (const std::exception& e) {
+      std::cerr << "prenav_probe: --export " << export_dir << ": " << e.what() << "\n";
+      return apps::kBadInput;
+    }
   }
   const auto pose_text = [](const geo::RelativePose& p) {
     std::string t = fmt::format("{:.9g},{:.9g},{:.9g}", p.s_c(0), p.s_c(1), p.s_c(2));

@@ -220,8 +220,8 @@ for sc in precontact_nav_realistic contact_nav_realistic; do
   # prenav's figures from the same export: its latency column, its errors from the summary.
   p_ms=$(awk -F, 'NR > 1 && $27 == "ok" { print $28 }' "$exp/poses.csv" | sort -g |
     awk '{ a[NR] = $1 } END { print a[int(NR / 2) + 1] }')
-  p_err=$(awk '/^error RMS/ { printf "%.4f %.4f", sqrt($5*$5 + $6*$6 + $7*$7), \
-    sqrt($12*$12 + $13*$13 + $14*$14) }' "$scratch/$sc-probe.txt")
+  p_err=$(awk '/^error RMS/ { printf "%.4f %.4f", sqrt($6*$6 + $7*$7 + $8*$8), \
+    sqrt($13*$13 + $14*$14 + $15*$15) }' "$scratch/$sc-probe.txt")
   range=$(awk -F, 'NR == 2 { printf "%.1f", sqrt($3*$3 + $4*$4 + $5*$5) }' "$exp/poses.csv")
   obj="$here/assets/kc135r.obj"
   read -r n m_ms m_m m_deg < <(run_x "$drv/build/m3t_probe" "$exp" "$obj" "$range" "$scratch")
