@@ -19,7 +19,7 @@ else()
   find_package(pybind11 CONFIG REQUIRED)
 endif()
 set(PRENAV_PYTHON_PACKAGE_FILES __init__.py _prenav.pyi py.typed)
-pybind11_add_module(prenav_python NO_EXTRAS prenav_python.cpp)
+pybind11_add_module(prenav_python NO_EXTRAS prenav_python.cpp truth_rig.cpp)
 set_target_properties(prenav_python PROPERTIES OUTPUT_NAME _prenav
                       LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python/prenav)
 target_link_libraries(prenav_python PRIVATE prenav::prenav prenav_warnings

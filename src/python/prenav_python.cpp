@@ -14,6 +14,8 @@
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/scenario.hpp>
 
+#include "truth_rig.hpp"
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -259,9 +261,29 @@ py::dict solution_dict(const prenav::nav::Solution& s) {
 
 class Navigator {
  public:
+  Navigator() = default;
   Navigator(const std::string& config_path, const py::dict& initial_state) {
     const prenav::nav::NavigatorConfig c =
         prenav::nav::read_navigator_config(config_path, config_dirs());
+    start(c, initial_state);
+  }
+  // The navigator of a scenario (sim::navigator_config: its filter, camera and image update),
+  // in `mode`: what a closed loop flies on (scripts/closed_loop/).
+  static Navigator for_scenario(const std::string& scenario_path, const py::dict& initial_state,
+                                const std::string& mode) {
+    const auto m = prenav::io::value_of(prenav::nav::kWorkerModeNames, mode);
+    if (!m) {
+      throw py::value_error("Navigator.for_scenario: mode must be 'thread' or 'synchronous', got '" +
+                            mode + "'");
+    }
+    prenav::nav::NavigatorConfig c =
+        prenav::sim::navigator_config(prenav::sim::read_scenario(scenario_path, config_dirs()));
+    c.mode = *m;
+    Navigator n;
+    n.start(c, initial_state);
+    return n;
+  }
+  void start(const prenav::nav::NavigatorConfig& c, const py::dict& initial_state) {
     const prenav::filter::NominalState x = nominal_of(initial_state);
     const prenav::filter::Mat24 P0 =
         initial_state.contains("covariance")
@@ -557,12 +579,16 @@ PYBIND11_MODULE(_prenav, m) {
       .def("feed", &Navigator::feed, "event"_a, "dataset"_a)
       .def("flush", &Navigator::flush)
       .def("solution", &Navigator::solution, "covariance_now"_a = false)
-      .def("set_phase", &Navigator::set_phase, "phase"_a);
+      .def("set_phase", &Navigator::set_phase, "phase"_a)
+      .def_static("for_scenario", &Navigator::for_scenario, "scenario_path"_a, "initial_state"_a,
+                  "mode"_a = "thread",
+                  "the navigator of a scenario (its filter, camera and image update) in a mode");
   py::class_<Renderer>(m, "Renderer", "The batch renderer of a model (render/batch_renderer.hpp)")
       .def(py::init<const std::string&, const py::dict&, int, int>(), "model_path"_a, "camera"_a,
            "downscale"_a = 1, "max_tiles"_a = 64)
       .def("render", &Renderer::render, "poses"_a,
            "the atlas of (s_c, C_L_c) poses: tile k in rows [k h, (k + 1) h)");
+  bind_truth_rig(m);
   m.def("run_scenario", &run_scenario, "path"_a, "runs"_a = py::none(), "seed"_a = py::none(),
         "threads"_a = 1, "the ensemble summary of a scenario (summary.json as a dict)");
   m.def("record_dataset", &record_dataset, "path"_a, "out_dir"_a, "run"_a = 0,

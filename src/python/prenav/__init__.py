@@ -10,6 +10,7 @@ try:
         Dataset,
         Navigator,
         Renderer,
+        TruthRig,
         __version__,
         pybind11_version,
         record_dataset,
