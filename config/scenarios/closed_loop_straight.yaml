@@ -8,8 +8,8 @@ closed_loop:
   description: "straight and level, light turbulence, frames of the truth pipeline at 2 Hz"
   approaches: 50
   seed: 1
-  duration_s: 110
-  base_scenario: precontact_nav_realistic.yaml   # filter, IMU, camera, image update, truth frames
+  duration_s: 95
+  base_scenario: precontact_nav_turbulence.yaml   # filter, IMU, camera, image update, truth frames
 tanker:
   aircraft: MD11
   lat_deg: 39.78
@@ -41,6 +41,10 @@ approach:
   controller_rate_hz: 51.2   # every 5th step of the 256 Hz FDM
   initial_error_sigma_m: 1.0     # the relative-GPS hand-off before the GPS is lost, per axis
   initial_error_sigma_deg: 0.5
+  frames_from: observation       # frames to the navigator from the start (or: precontact)
+  gate: fault_free              # PL part the gates hold to the alert limits (or: protection_level)
+  abort_after_s: 1.0            # a contact gate closed this long aborts to pre-contact
+  join_alert_limit_m: 10.0      # the join from observation needs a radial PL under this
 metrics:
   envelope_radius_m: 1.524   # Ross's 5 ft sphere about the contact point
   contact_min_s: 10

@@ -39,6 +39,19 @@ def lead_frame(t, C_L_B):
     return out
 
 
+# The fault-free (H0) radial level: K0 sigma per axis at the default integrity risk, 1e-7 split
+# as filter/protection.hpp splits it (half to H0, over six axes: K0 = 5.76), root sum of squares.
+K0_FAULT_FREE = 5.76
+
+
+def level(sol, which):
+    """The radial bound a gate holds to the alert limit: the navigator's protection level
+    (H0 and the fault hypotheses), or its fault-free part alone, K0 sqrt(trace P_pos)."""
+    if which == "protection_level":
+        return float(sol["integrity"]["pl_radial_m"])
+    return K0_FAULT_FREE * math.sqrt(max(float(np.trace(np.asarray(sol["cov_W"])[:3, :3])), 0.0))
+
+
 def _offset_lla(lat, lon, alt, d_n):
     """(lat, lon, alt) moved by a small NED offset (curvature radii of WGS-84)."""
     s2 = math.sin(lat) ** 2
@@ -48,15 +61,25 @@ def _offset_lla(lat, lon, alt, d_n):
 
 
 def initial_state(w, t, sol, rng, sigma_m, sigma_rad, P0):
-    """The navigator's initial state: the receiver's INS aligned on the truth, the tanker off
-    its truth by a draw of N(0, sigma) per NED axis and per Euler angle (the hand-off)."""
+    """The navigator's initial state, a hand-off before the GPS is lost: the receiver's INS
+    aligned on the truth (its position, velocity and attitude known to 0.1 m, 0.05 m/s and
+    0.05 deg, the scenario's bias sigmas), the tanker off its truth by a draw of N(0, sigma)
+    per NED axis and per Euler angle, with the covariance of exactly that (P0's lead velocity
+    block kept). Only the relative state matters to a relative navigator: the receiver's own
+    absolute error is left out of both the draw and P0."""
     C_L_nL = t["C_n_e"].T @ t["C_b_e"]  # the tanker's NED (its reference point is 19 m away:
     rpy = np.array(geo.dcm_to_euler(C_L_nL)) + sigma_rad * rng.standard_normal(3)  # 3 urad)
     p_L = sol["p_L_e_m"] + t["C_n_e"] @ (sigma_m * rng.standard_normal(3))
     P = np.array(P0, dtype=float)
-    for k in range(3):
-        P[15 + k, 15 + k] = max(P[15 + k, 15 + k], sigma_m**2)
-        P[21 + k, 21 + k] = max(P[21 + k, 21 + k], sigma_rad**2)
+    wing = [0.1**2] * 3 + [0.05**2] * 3 + [math.radians(0.05) ** 2] * 3
+    lead = {15: sigma_m**2, 21: sigma_rad**2}
+    for k in range(9):
+        P[k, :] = P[:, k] = 0.0
+        P[k, k] = wing[k]
+    for first, var in lead.items():
+        for k in range(first, first + 3):
+            P[k, :] = P[:, k] = 0.0
+            P[k, k] = var
     return {
         "t_s": w["t_s"], "wing_C_b_e": w["C_b_e"], "wing_v_eb_e_m_per_s": w["v_e_m_per_s"],
         "wing_p_eb_e_m": w["p_e_m"], "lead_p_L_e_m": p_L, "lead_v_L_L_m_per_s": sol["v_L_L_m_per_s"],
@@ -64,8 +87,10 @@ def initial_state(w, t, sol, rng, sigma_m, sigma_rad, P0):
     }
 
 
-def run(cfg, rig, prenav_mod, mode, seed, log_hz=10.0):
-    """One approach; returns its log (dict of arrays) and its per-approach figures."""
+def run(cfg, rig, prenav_mod, mode, seed, log_hz=10.0, fly_on_truth=False, ideal_imu=False):
+    """One approach; returns its log (dict of arrays). Diagnostics: fly_on_truth flies the
+    truth-fed controller while the navigator runs beside it (its errors open loop);
+    ideal_imu feeds the navigator the FDM's increments without the IMU error model."""
     tk, rc, cam, ap, me = (cfg[k] for k in ("tanker", "receiver", "camera", "approach", "metrics"))
     info = rig.info
     dt = info["imu_interval_s"]
@@ -79,10 +104,10 @@ def run(cfg, rig, prenav_mod, mode, seed, log_hz=10.0):
                           tk["turbulence"], s_tank)
     pilot = fdm.TankerAutopilot(tanker, tk["alt_m"], tk["speed_m_per_s"], heading,
                                 math.radians(tk["turn_rate_deg_per_s"]), tk["turn_start_s"])
-    # L is the FDM's body frame pitched down by the trim pitch: the airframe the camera sees
-    # flies at the zero mean pitch the filter's lead model (3.12) assumes of a tanker.
-    C_L_B = geo.euler_to_dcm(0.0, -tanker.trim["theta_rad"], 0.0)
     T_raw = tanker.truth()
+    # L is the FDM's body frame B turned by its trim attitude (level at trim): the airframe the
+    # camera sees flies at the zero mean roll and pitch of the filter's lead model (3.12).
+    C_L_B = T_raw["C_b_n"].T @ geo.euler_to_dcm(0.0, 0.0, T_raw["rpy_rad"][2])
     T = lead_frame(T_raw, C_L_B)
     nozzle = np.asarray(info["nozzle_L_m"])
     points = {"observation": nozzle + np.asarray(ap["observation_from_nozzle_L_m"]),
@@ -109,10 +134,12 @@ def run(cfg, rig, prenav_mod, mode, seed, log_hz=10.0):
     pending = []  # (feed time, capture time, frame)
     flush_at = []
     hist = [W, W, W]
-    log = {k: [] for k in ("t", "phase", "r_true", "r_est", "sep", "pl", "vision", "cmd", "alert")}
+    log = {k: [] for k in ("t", "phase", "r_true", "r_est", "sep", "pl", "vision", "cmd", "alert", "pl0")}
     cmd = (0.0, recv.trim["elevator"], 0.0, recv.trim["throttle"])
     steps = int(round(cfg["closed_loop"]["duration_s"] / dt))
-    alert_limits = {"precontact": 3.0, "contact": 1.5}
+    # The navigator's alert limits (nav::AlertLimits: 3 m at pre-contact, the 5 ft envelope in
+    # contact) and, for the join from observation, the clearance the observation point keeps.
+    alert_limits = {"observation": ap["join_alert_limit_m"], "precontact": 3.0, "contact": 1.5}
     sol = None
     for k in range(steps):
         t = k * dt
@@ -122,14 +149,14 @@ def run(cfg, rig, prenav_mod, mode, seed, log_hz=10.0):
                 sol = truth_sol
             else:
                 sol = nav.solution()
-            s = ctl.state_from_solution(sol, rec_W)
+            s = ctl.state_from_solution(truth_sol if fly_on_truth else sol, rec_W)
 
             def gate(name, sol=sol):
                 if mode != "prenav":
                     return True
-                h, integ = sol["health"], sol["integrity"]
+                h = sol["health"]
                 return (h["vision_ok"] and not h["reacquiring"]
-                        and integ["pl_radial_m"] < alert_limits[name])
+                        and level(sol, ap["gate"]) < alert_limits[name])
 
             phases.step(t, s.r_L, gate)
             if nav is not None:
@@ -148,8 +175,8 @@ def run(cfg, rig, prenav_mod, mode, seed, log_hz=10.0):
             log["r_true"].append(st.r_L)
             log["r_est"].append(ctl.state_from_solution(sol, rec_W).r_L)
             log["sep"].append(sep(r_W_L, C_W_L))
-            pl = sol["integrity"]["pl_radial_m"] if mode != "truth" else 0.0
-            log["pl"].append(pl)
+            log["pl"].append(level(sol, "protection_level") if mode != "truth" else 0.0)
+            log["pl0"].append(level(sol, "fault_free") if mode != "truth" else 0.0)
             log["vision"].append(bool(sol["health"]["vision_ok"]) if mode != "truth" else True)
             log["alert"].append(bool(sol["integrity"]["alert"]) if mode != "truth" else False)
             log["cmd"].append(cmd)
@@ -161,9 +188,10 @@ def run(cfg, rig, prenav_mod, mode, seed, log_hz=10.0):
         if nav is None:
             continue
         dtheta, dv = fdm.imu_increments(hist, dt)
-        dtheta, dv = rig.corrupt_imu(W["t_s"], dt, dtheta, dv)
+        if not ideal_imu:
+            dtheta, dv = rig.corrupt_imu(W["t_s"], dt, dtheta, dv)
         nav.feed_imu(W["t_s"], dt, dtheta, dv)
-        if mode == "prenav" and (k + 1) % cam_every == 0:
+        if mode == "prenav" and (k + 1) % cam_every == 0 and phases.wants_frames():
             tsol = truth_solution(W, T, cg_L)
             frame = rig.frame(W["t_s"], W["C_b_e"], W["p_e_m"], W["v_e_m_per_s"],
                               T["C_b_e"], tsol["p_L_e_m"], tsol["v_L_e_m_per_s"])

@@ -61,7 +61,9 @@ SCHEMA = {
         "join_speed_m_per_s": POS, "precontact_tolerance_m": POS, "precontact_dwell_s": NONNEG,
         "closure_m_per_s": POS, "hold_s": POS, "disconnect_m_per_s": POS,
         "controller_rate_hz": _num(50, 1000), "initial_error_sigma_m": NONNEG,
-        "initial_error_sigma_deg": NONNEG,
+        "initial_error_sigma_deg": NONNEG, "join_alert_limit_m": POS,
+        "frames_from": _choice("observation", "precontact"),
+        "gate": _choice("protection_level", "fault_free"), "abort_after_s": NONNEG,
     },
     "metrics": {
         "envelope_radius_m": POS, "contact_min_s": POS, "safety_margin_m": NONNEG,

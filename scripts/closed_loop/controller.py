@@ -131,9 +131,11 @@ class PhaseLogic:
         self.aborts = 0
         self.stable_since = None
         self.completed = False
+        self.closed_since = None
 
     def _go(self, phase, t, start=None, end=None, speed=None):
         self.phase, self.t_phase = phase, t
+        self.closed_since = None
         if start is not None:
             d = float(np.linalg.norm(end - start))
             self.leg = (start, end, t, max(d / speed, 1.0))
@@ -146,15 +148,32 @@ class PhaseLogic:
                  HOLD: self.p["contact"], DONE: self.p["precontact"]}[self.phase]
         return point, np.zeros(3)
 
+    def wants_frames(self):
+        """Whether frames go to the navigator now: always, or (frames_from: precontact) from
+        the pre-contact station on, the image update's own cases in the thesis."""
+        if self.c["frames_from"] == "observation":
+            return True
+        return self.phase not in (OBSERVATION, TO_PRECONTACT)
+
     def nav_phase(self):
         return "contact" if self.phase in (TO_CONTACT, HOLD) else "precontact"
+
+    def _closed(self, t, ok):
+        """Whether the contact gate has stayed closed for abort_after_s (a persistence test:
+        one epoch of a level over its limit does not abort)."""
+        if ok:
+            self.closed_since = None
+            return False
+        if self.closed_since is None:
+            self.closed_since = t
+        return t - self.closed_since >= self.c["abort_after_s"]
 
     def step(self, t, r_est, gate):
         """Advance on the estimated receptacle r_est; gate(name) -> bool."""
         c, p = self.c, self.p
         ph = self.phase
         if ph == OBSERVATION:
-            if t - self.t_phase >= c["observation_dwell_s"] and gate("precontact"):
+            if t - self.t_phase >= c["observation_dwell_s"] and gate("observation"):
                 self._go(TO_PRECONTACT, t, r_est.copy(), p["precontact"], c["join_speed_m_per_s"])
         elif ph == TO_PRECONTACT:
             if smooth_path(*self.leg, t)[2]:
@@ -168,13 +187,13 @@ class PhaseLogic:
                     and gate("contact")):
                 self._go(TO_CONTACT, t, p["precontact"], p["contact"], c["closure_m_per_s"])
         elif ph == TO_CONTACT:
-            if not gate("contact"):
+            if self._closed(t, gate("contact")):
                 self.aborts += 1
                 self._go(DISCONNECT, t, r_est.copy(), p["precontact"], c["disconnect_m_per_s"])
             elif smooth_path(*self.leg, t)[2]:
                 self._go(HOLD, t)
         elif ph == HOLD:
-            if not gate("contact"):
+            if self._closed(t, gate("contact")):
                 self.aborts += 1
                 self._go(DISCONNECT, t, r_est.copy(), p["precontact"], c["disconnect_m_per_s"])
             elif t - self.t_phase >= c["hold_s"]:

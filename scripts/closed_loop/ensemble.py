@@ -52,7 +52,9 @@ def score(log, cfg, contact_L):
         "exits_in_hold": len(exits), "exits_nav": len(nav_exits),
         "min_separation_m": float(log["sep"].min()),
         "aborts": int(log["aborts"]), "completed": bool(log["completed"]),
-        "cmd_rms": np.sqrt((np.asarray(log["cmd"]) ** 2).mean(axis=0)).tolist(),
+        # Controller activity: the RMS of each command about its mean (aileron, elevator,
+        # rudder, throttle; normalised units).
+        "cmd_rms": np.asarray(log["cmd"]).std(axis=0).tolist(),
         "nav_error_rms_by_phase_m": {p: float(np.sqrt((err[log["phase"] == p] ** 2).mean()))
                                      for p in phases},
         "nav_error_max_m": float(err.max()),
@@ -81,6 +83,11 @@ def summarize(rows, cfg):
             "aborts": int(sum(x["aborts"] for x in r)),
             "cmd_rms_mean": np.mean([x["cmd_rms"] for x in r], axis=0).tolist(),
             "nav_error_max_m_median": float(np.median([x["nav_error_max_m"] for x in r])),
+            "nav_error_rms_by_phase_m": {
+                p: float(np.sqrt(np.mean([x["nav_error_rms_by_phase_m"][p] ** 2 for x in r
+                                          if p in x["nav_error_rms_by_phase_m"]])))
+                for p in sorted({q for x in r for q in x["nav_error_rms_by_phase_m"]})},
+            "wall_s_mean": float(np.mean([x["wall_s"] for x in r])),
         }
     if "prenav" in out and "truth" in out and out["truth"]["time_in_envelope_s_mean"] > 0:
         out["prenav_over_truth_time_in_envelope"] = (

@@ -66,7 +66,7 @@ class SolutionToState(unittest.TestCase):
 
 
 CFG = {"observation_dwell_s": 2.0, "join_speed_m_per_s": 2.0, "precontact_tolerance_m": 1.0,
-       "precontact_dwell_s": 1.0, "closure_m_per_s": 1.0, "hold_s": 3.0,
+       "precontact_dwell_s": 1.0, "join_alert_limit_m": 10.0, "frames_from": "observation", "gate": "fault_free", "abort_after_s": 0.5, "closure_m_per_s": 1.0, "hold_s": 3.0,
        "disconnect_m_per_s": 2.0}
 POINTS = {"observation": np.array([-70.0, -15.0, 22.0]),
           "precontact": np.array([-55.0, 0.0, 11.0]), "contact": np.array([-40.0, 0.0, 8.0])}
@@ -95,7 +95,7 @@ class PhaseLogic(unittest.TestCase):
 
     def test_a_closed_contact_gate_never_leaves_precontact(self):
         logic = ctl.PhaseLogic(POINTS, CFG)
-        seen = fly(logic, lambda name: name == "precontact", 120.0)
+        seen = fly(logic, lambda name: name != "contact", 120.0)
         self.assertEqual(seen[-1], ctl.PRECONTACT)
         self.assertNotIn(ctl.TO_CONTACT, seen)
 
@@ -211,7 +211,7 @@ class ScenarioKeys(unittest.TestCase):
     def test_missing_key_and_missing_base_scenario(self):
         t = self.shipped().replace("  safety_margin_m: 1.5\n", "")
         self.assertIn("metrics.safety_margin_m: missing", self.error_of(t))
-        t = self.shipped().replace("base_scenario: precontact_nav_realistic.yaml",
+        t = self.shipped().replace("base_scenario: precontact_nav_turbulence.yaml",
                                    "base_scenario: nowhere.yaml")
         self.assertIn(f"FILE:{self.line_of(t, 'nowhere')}: closed_loop.base_scenario: no such "
                       "file", self.error_of(t))
