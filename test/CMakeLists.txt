@@ -37,6 +37,12 @@ add_test(NAME consumer_find_package
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
 set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 900)
 
+# The closed loop's controller, phase logic, metrics and scenario keys (issue 22): Debian's
+# python3 with NumPy and PyYAML; no flight dynamics model (jsbsim) is imported.
+add_test(NAME closed_loop_pieces
+  COMMAND ${PRENAV_PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/closed_loop/test_closed_loop.py)
+set_tests_properties(closed_loop_pieces PROPERTIES TIMEOUT 120)
+
 # The Python bindings, driven from Python (test/python/test_prenav.py, unittest).
 if(TARGET prenav_python)
   add_test(NAME python_bindings

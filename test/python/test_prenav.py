@@ -353,6 +353,94 @@ class Bindings(unittest.TestCase):
         p = nav.solution()["p_LW_W_m"]
         self.assertTrue(np.all(np.isfinite(p)) and np.max(np.abs(p)) < 1e4, p)
 
+    # ---- the closed loop's truth side (issue 22) ---------------------------------------------
+
+    def truth_rig_states(self, rig, behind_m=30.0, below_m=8.0):
+        """Receiver level and north at 39.78 N, 7620 m; the tanker's nose behind_m ahead and
+        below_m above its body origin, the same attitude; both at 200 m/s north."""
+        lat, lon, alt = np.radians(39.78), np.radians(-84.05), 7620.0
+        a, e2 = 6378137.0, 6.69437999014e-3
+        n = a / np.sqrt(1 - e2 * np.sin(lat) ** 2)
+        p = np.array([(n + alt) * np.cos(lat) * np.cos(lon), (n + alt) * np.cos(lat) * np.sin(lon),
+                      (n * (1 - e2) + alt) * np.sin(lat)])
+        sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
+        C_n_e = np.array([[-sl * co, -so, -cl * co], [-sl * so, co, -cl * so], [cl, 0.0, -sl]])
+        v = C_n_e @ np.array([200.0, 0.0, 0.0])
+        return C_n_e, p, v, C_n_e, p + C_n_e @ np.array([behind_m, 0.0, -below_m]), v
+
+    def test_truth_rig_frames_show_the_tanker_where_the_renderer_draws_it(self):
+        rig = prenav.TruthRig(os.path.join(ROOT, "config", "scenarios",
+                                           "precontact_nav_realistic.yaml"))
+        with self.assertRaises(RuntimeError):  # no run drawn yet
+            rig.frame(0.0, *self.truth_rig_states(rig))
+        rig.start_run(11)
+        f1 = rig.frame(0.0, *self.truth_rig_states(rig))
+        rig.start_run(11)
+        self.assertTrue(np.array_equal(f1, rig.frame(0.0, *self.truth_rig_states(rig))))
+        self.assertEqual(f1.shape, (256, 320))
+        # The believed camera's pinhole render of the same relative pose (C_L_W = I): the
+        # truth frame (its own lens, sensor, sky, airframe and camera errors, a few pixels
+        # at most) correlates with it far better than with the tanker moved 3 m sideways
+        # (about 25 pixels at this range).
+        info = rig.info
+        C_W_c, p_c = np.asarray(info["C_W_c"]), np.asarray(info["p_c_W_m"])
+        render = prenav.Renderer(MODEL, CAMERA)
+
+        def corr(offset_W):
+            s_c = C_W_c @ (np.array([30.0, 0.0, -8.0]) + offset_W - p_c)
+            r = render.render([(s_c, C_W_c)]).astype(float)
+            return np.corrcoef(r.ravel(), f1.astype(float).ravel())[0, 1]
+
+        here, moved = corr(np.zeros(3)), corr(np.array([0.0, 3.0, 0.0]))
+        self.assertGreater(here, 0.6)
+        self.assertLess(moved, here - 0.2)
+
+    def test_truth_rig_imu_errors_are_the_presets_and_repeat_with_the_seed(self):
+        rig = prenav.TruthRig(os.path.join(ROOT, "config", "scenarios",
+                                           "precontact_nav_realistic.yaml"))
+        dt = rig.info["imu_interval_s"]
+        ideal = (np.array([1e-4, 0.0, 0.0]), np.array([0.0, 0.0, -9.8 * dt]))
+
+        def draw():
+            rig.start_run(3)
+            return [rig.corrupt_imu(k * dt, dt, *ideal) for k in range(1, 50)]
+
+        a, b = draw(), draw()
+        for (ta, va), (tb, vb) in zip(a, b):
+            self.assertTrue(np.array_equal(ta, tb) and np.array_equal(va, vb))
+        # H764-G: per-sample velocity noise 0.0143 m/s/sqrt(hr) * sqrt(dt) = 1.5e-5 m/s, bias
+        # 2.45e-4 m/s^2 * dt = 1e-6, scale 100 ppm of 0.038 = 4e-6: 2e-4 is over 10 sigma;
+        # and the error is not zero (the model is applied).
+        err = np.array([v - ideal[1] for _, v in a])
+        self.assertLess(np.abs(err).max(), 2e-4)
+        self.assertGreater(np.abs(err).max(), 0.0)
+
+    def test_truth_rig_triangles_leave_out_the_named_parts(self):
+        rig = prenav.TruthRig(os.path.join(ROOT, "config", "scenarios",
+                                           "precontact_nav_realistic.yaml"))
+        every, no_boom = rig.triangles_L([]), rig.triangles_L(["boom"])
+        self.assertEqual(every.shape[1:], (3, 3))
+        self.assertLess(0, no_boom.shape[0])
+        self.assertLess(no_boom.shape[0], every.shape[0])
+        # The KC-135R-like model: the nose at x = 0, 41.5 m of fuselage aft of it; only the
+        # boom, lowered, reaches further aft.
+        self.assertGreaterEqual(no_boom[..., 0].min(), -42.0)
+        self.assertLess(every[..., 0].min(), -42.0)
+        self.assertLessEqual(every[..., 0].max(), 0.01)
+
+    def test_navigator_for_scenario_starts_from_its_initial_state(self):
+        rig = prenav.TruthRig(os.path.join(ROOT, "config", "scenarios",
+                                           "precontact_nav_realistic.yaml"))
+        C_b_e, p, v, C_L_e, p_L, v_L = self.truth_rig_states(rig)
+        x0 = {"t_s": 0.0, "wing_C_b_e": C_b_e, "wing_v_eb_e_m_per_s": v, "wing_p_eb_e_m": p,
+              "lead_p_L_e_m": p_L, "lead_v_L_L_m_per_s": np.array([200.0, 0.0, 0.0]),
+              "lead_rpy_rad": np.zeros(3)}
+        path = os.path.join(ROOT, "config", "scenarios", "precontact_nav_realistic.yaml")
+        nav = prenav.Navigator.for_scenario(path, x0, "thread")
+        np.testing.assert_allclose(nav.solution()["p_LW_W_m"], [30.0, 0.0, -8.0], atol=1e-6)
+        with self.assertRaisesRegex(ValueError, "mode must be 'thread' or 'synchronous'"):
+            prenav.Navigator.for_scenario(path, x0, "fast")
+
     # ---- the stubs -------------------------------------------------------------------------
 
     def test_the_stubs_describe_the_module(self):

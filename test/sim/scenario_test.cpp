@@ -22,6 +22,9 @@ TEST(Scenario, EveryShippedScenarioReads) {
   for (const auto& e : fs::directory_iterator(kScenarios)) {
     if (e.path().extension() != ".yaml") continue;
     if (e.path().filename().string()[0] == '.') continue;  // a script's temporary copy
+    // The closed-loop files are another format (scripts/closed_loop/config.py, tested by
+    // test/closed_loop/test_closed_loop.py); their base scenarios are read here.
+    if (e.path().filename().string().rfind("closed_loop_", 0) == 0) continue;
     SCOPED_TRACE(e.path().string());
     const Scenario s = read_scenario(e.path().string(), dirs());
     EXPECT_EQ(s.name, e.path().stem().string());  // output folders are named after the file

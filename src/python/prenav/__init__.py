@@ -27,6 +27,7 @@ __all__ = [
     "Dataset",
     "Navigator",
     "Renderer",
+    "TruthRig",
     "__version__",
     "pybind11_version",
     "record_dataset",

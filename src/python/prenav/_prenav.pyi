@@ -54,6 +54,12 @@ class Navigator:
         pl_W_m, pl_radial_m, pl_attitude_deg, phase, alert_limit_m, alert)."""
     def set_phase(self, phase: str) -> None:
         """'precontact' or 'contact': the alert limit of the integrity alert."""
+    @staticmethod
+    def for_scenario(
+        scenario_path: str, initial_state: Dict[str, Any], mode: str = "thread"
+    ) -> "Navigator":
+        """The navigator of a scenario (its filter, camera and image update) in mode
+        'thread' or 'synchronous' (ValueError otherwise)."""
 
 class Renderer:
     """The batch renderer of a model (render/batch_renderer.hpp)."""
@@ -70,6 +76,39 @@ class Renderer:
         a renderer config file's: ValueError / TypeError naming the key."""
     def render(self, poses: Sequence[Tuple[_Vector3, _Matrix3]]) -> npt.NDArray[np.uint8]:
         """The atlas of (s_c, C_L_c) poses (a copy): tile k in rows [k h, (k + 1) h)."""
+
+class TruthRig:
+    """The truth pipeline's frames and IMU errors of a scenario (sim/truth_frames.hpp,
+    ins/imu_simulator.hpp) for states flown outside the simulator (scripts/closed_loop/)."""
+
+    def __init__(self, scenario_path: str) -> None:
+        """ValueError unless the scenario's sensor is an image with a truth block."""
+    def start_run(self, seed: int, t0_s: float = 0.0) -> Dict[str, Any]:
+        """Draw a run's effects from seed: returns the true camera (C_W_c_true,
+        p_c_W_true_m, time_offset_s)."""
+    def frame(
+        self,
+        t_s: float,
+        wing_C_b_e: _Matrix3,
+        wing_p_eb_e_m: _Vector3,
+        wing_v_eb_e_m_per_s: _Vector3,
+        lead_C_L_e: _Matrix3,
+        lead_p_L_e_m: _Vector3,
+        lead_v_L_e_m_per_s: _Vector3,
+    ) -> npt.NDArray[np.uint8]:
+        """The true camera's frame of the tanker (reference point, attitude, velocity in
+        ECEF) from the receiver (IMU origin); RuntimeError before start_run()."""
+    def corrupt_imu(
+        self, t_s: float, dt_s: float, dtheta_ib_b: _Vector3, dv_ib_b: _Vector3
+    ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """The measured increments of an ideal sample (the scenario's IMU error model)."""
+    def triangles_L(self, exclude: Sequence[str] = ...) -> npt.NDArray[np.float64]:
+        """The truth airframe's triangles in L (N, 3, 3), without the parts whose name or
+        material contains one of exclude."""
+    @property
+    def info(self) -> Dict[str, Any]:
+        """name, imu_interval_s, initial_covariance (24x24), p_c_W_m, C_W_c, nozzle_L_m,
+        receptacle_W_m, precontact_receptacle_L_m, contact_receptacle_L_m."""
 
 def run_scenario(
     path: str,
