@@ -15,7 +15,6 @@
 #include <prenav/sim/scenario.hpp>
 
 #include "truth_rig.hpp"
-
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -273,8 +272,8 @@ class Navigator {
                                 const std::string& mode) {
     const auto m = prenav::io::value_of(prenav::nav::kWorkerModeNames, mode);
     if (!m) {
-      throw py::value_error("Navigator.for_scenario: mode must be 'thread' or 'synchronous', got '" +
-                            mode + "'");
+      throw py::value_error(
+          "Navigator.for_scenario: mode must be 'thread' or 'synchronous', got '" + mode + "'");
     }
     prenav::nav::NavigatorConfig c =
         prenav::sim::navigator_config(prenav::sim::read_scenario(scenario_path, config_dirs()));

@@ -142,14 +142,14 @@ class TruthRig {
 
   py::dict info() const {
     const prenav::dynamics::FormationGeometry& g = s_.formation.geometry;
-    return py::dict(
-        "name"_a = s_.name, "imu_interval_s"_a = s_.filter.imu.sample_interval_s,
-        "initial_covariance"_a = prenav::sim::initial_covariance(s_),
-        "p_c_W_m"_a = s_.filter.camera.p_c_W_m, "C_W_c"_a = s_.filter.camera.C_W_c,
-        "nozzle_L_m"_a = g.nozzle_L_m(), "receptacle_W_m"_a = g.receptacle_W_m,
-        "precontact_receptacle_L_m"_a =
-            g.receptacle_L_m(prenav::dynamics::FormationPosition::kPrecontact),
-        "contact_receptacle_L_m"_a = g.receptacle_L_m(prenav::dynamics::FormationPosition::kContact));
+    return py::dict("name"_a = s_.name, "imu_interval_s"_a = s_.filter.imu.sample_interval_s,
+                    "initial_covariance"_a = prenav::sim::initial_covariance(s_),
+                    "p_c_W_m"_a = s_.filter.camera.p_c_W_m, "C_W_c"_a = s_.filter.camera.C_W_c,
+                    "nozzle_L_m"_a = g.nozzle_L_m(), "receptacle_W_m"_a = g.receptacle_W_m,
+                    "precontact_receptacle_L_m"_a =
+                        g.receptacle_L_m(prenav::dynamics::FormationPosition::kPrecontact),
+                    "contact_receptacle_L_m"_a =
+                        g.receptacle_L_m(prenav::dynamics::FormationPosition::kContact));
   }
 
  private:
