@@ -21,7 +21,7 @@ packages=(
   libcli11-dev
   libfmt-dev
   nlohmann-json3-dev
-  python3 python3-numpy python3-matplotlib python3-dev python3-venv pybind11-dev
+  python3 python3-numpy python3-matplotlib python3-yaml python3-dev python3-venv pybind11-dev
 )
 for arg in "$@"; do
   case "$arg" in
