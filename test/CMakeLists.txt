@@ -46,6 +46,15 @@ if(TARGET prenav_python)
     ENVIRONMENT "PYTHONPATH=${PRENAV_PYTHON_DIR};PRENAV_TEST_OUTPUT=${PROJECT_BINARY_DIR}/test_output/python")
 endif()
 
+# The second truth generator (scripts/truth2/, test/truth2/, pytest in its own venv from
+# scripts/truth2-venv.sh): its lens and frames against their definitions, and against a short
+# dataset prenav_sim records (the truth read back, the tanker where prenav's frames put it).
+# Without the venv it is skipped (exit 77) and says so.
+add_test(NAME truth2_generator
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/truth2-test.sh $<TARGET_FILE:prenav_sim>
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(truth2_generator PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
 # README's Slurm job array on a one-node Slurm started on this machine (issue 14): about 3
 # minutes and root, so only when asked for (-DPRENAV_SLURM_TEST=ON; ctest -L slurm).
 option(PRENAV_SLURM_TEST "Test README's Slurm job array on a local one-node Slurm" OFF)
