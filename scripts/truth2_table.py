@@ -58,8 +58,13 @@ def pooled(runs):
     nees = [x for r in runs for x in r["nees"]]
     nis = [x for r in runs for x in r["nis"]]
     m = len(nis)
-    steady = [e for r in runs for e in r["steady"]]
-    rms = [math.sqrt(sum(e[k] ** 2 for e in steady) / len(steady)) for k in range(3)]
+    def rms(rs):
+        steady = [e for r in rs for e in r["steady"]]
+        if not steady:
+            return [math.nan] * 3
+        return [math.sqrt(sum(e[k] ** 2 for e in steady) / len(steady)) for k in range(3)]
+
+    acquired = [r for r in runs if "ok" in r["frames"]]
     frames = [f for r in runs for f in r["frames"]]
     return {
         "runs": n,
@@ -68,7 +73,9 @@ def pooled(runs):
         "nis": sum(nis) / m if m else math.nan,
         "nis_bounds": (chi2_quantile(-Z975, 6 * m) / m, chi2_quantile(Z975, 6 * m) / m)
         if m else (math.nan, math.nan),
-        "rms": rms,
+        "rms": rms(runs),
+        "never_acquired": n - len(acquired),
+        "rms_acquired": rms(acquired),
         "accepted": sum(f == "ok" for f in frames),
         "frames": len(frames),
         "divergent": sum(r["divergent"] for r in runs),
@@ -85,9 +92,10 @@ def main(argv):
     if len(argv) != 1 or not os.path.isdir(argv[0]):
         sys.exit("usage: truth2_table.py WORK_DIR (a folder scripts/truth2-check.sh wrote)")
     work = argv[0]
-    print("| scenario | truth frames | runs | accepted | RMS from 10 s x / y / z (m) | "
+    print("| scenario | truth frames | runs | accepted | runs with no frame accepted | "
+          "RMS from 10 s x / y / z (m) | the same, runs that acquired | "
           "NEES [95% bounds of the mean] | NIS [95% bounds of the mean] | divergent |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     out = {}
     for scenario in sorted(os.listdir(work)):
         sdir = os.path.join(work, scenario)
@@ -103,7 +111,10 @@ def main(argv):
             out[f"{scenario}/{gen}"] = p
             print(f"| {scenario} | {label} | {p['runs']} | {p['accepted']}/{p['frames']} "
                   f"({100.0 * p['accepted'] / max(p['frames'], 1):.0f}%) | "
+                  f"{p['never_acquired']} | "
                   f"{p['rms'][0]:.3f} / {p['rms'][1]:.3f} / {p['rms'][2]:.3f} | "
+                  f"{p['rms_acquired'][0]:.3f} / {p['rms_acquired'][1]:.3f} / "
+                  f"{p['rms_acquired'][2]:.3f} | "
                   f"{p['nees']:.2f} [{p['nees_bounds'][0]:.2f}, {p['nees_bounds'][1]:.2f}] "
                   f"{verdict(p['nees'], p['nees_bounds'])} | "
                   f"{p['nis']:.2f} [{p['nis_bounds'][0]:.2f}, {p['nis_bounds'][1]:.2f}] "

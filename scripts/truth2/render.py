@@ -6,7 +6,7 @@ from trimesh.ray.ray_pyembree import RayMeshIntersector
 
 from . import airframe as airframe_mod
 from . import emission, frames
-from .detector import Detector
+from .detector import Detector, area_integrate
 from .lens import CALIBRATION_BUDGET, draw_true_camera
 
 
@@ -86,6 +86,8 @@ class RunRenderer:
             # the reflected sky without its clouds: 5-20% of the radiance, smooth over a face
             L_refl = self.sky.radiance(frames.rotate(C_L_n, r_L), p_n, t_s, clouds=False)
             L[hit] = eps * emission.band_radiance(T) + (1 - eps) * L_refl
+        # the fraction of each pixel the tanker covers (for the tests' silhouettes)
+        self.coverage = area_integrate(hit.reshape(self.shape_hw).astype(float), self.n)
         return L.reshape(self.shape_hw)
 
     def frame(self, t_s):
