@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """The table of scripts/truth2-check.sh: for each scenario and each truth generator, the
 ensemble of prenav_replay outputs (REPLAY_DIR/runs/run_0000.csv, one replay per seed) pooled
-into NEES and NIS means with the 95% bounds of the ensemble mean, RMS from 10 s and the
-accepted fraction.
+into NEES and NIS means with the 95% bounds of the ensemble mean, RMS from 10 s (all runs
+and the runs that accepted a frame), the RMS of each position axis's error over its filter
+sigma from 10 s (1 where the covariance fits, below 1 where it is conservative), the runs
+with no frame accepted and the accepted fraction.
 
   truth2_table.py WORK_DIR      (WORK_DIR/<scenario>/<seed>/{own,truth2}/ as the check writes)
 
@@ -41,6 +43,9 @@ def read_run(replay_dir):
     nis = [x for x in nis if math.isfinite(x)]
     steady = [[num(r, k) for k in ("err_x_m", "err_y_m", "err_z_m")] for r in rows
               if float(r["t_s"]) >= 10.0]
+    sigma = [[num(r, k) for k in ("sigma_x_m", "sigma_y_m", "sigma_z_m")] for r in rows
+             if float(r["t_s"]) >= 10.0]
+    normalised = [[e / s for e, s in zip(er, sr)] for er, sr in zip(steady, sigma)]
     frames = [r["status"] for r in rows if r["status"] not in ("none", "")]
     with open(os.path.join(replay_dir, "summary.json")) as f:
         s = json.load(f)
@@ -49,7 +54,7 @@ def read_run(replay_dir):
         got = sum(xs) / len(xs) if xs else None
         if (want is None) != (got is None) or (got is not None and abs(got - want) > 1e-9 * max(1, abs(want))):
             sys.exit(f"truth2_table: {path}: {name} mean {got} but summary.json says {want}")
-    return {"nees": nees, "nis": nis, "steady": steady, "frames": frames,
+    return {"nees": nees, "nis": nis, "steady": steady, "normalised": normalised, "frames": frames,
             "divergent": s["integrity"]["divergent_runs"]}
 
 
@@ -65,6 +70,8 @@ def pooled(runs):
         return [math.sqrt(sum(e[k] ** 2 for e in steady) / len(steady)) for k in range(3)]
 
     acquired = [r for r in runs if "ok" in r["frames"]]
+    z = [e for r in runs for e in r["normalised"]]
+    z_rms = [math.sqrt(sum(e[k] ** 2 for e in z) / len(z)) if z else math.nan for k in range(3)]
     frames = [f for r in runs for f in r["frames"]]
     return {
         "runs": n,
@@ -75,6 +82,7 @@ def pooled(runs):
         if m else (math.nan, math.nan),
         "rms": rms(runs),
         "never_acquired": n - len(acquired),
+        "error_over_sigma_rms": z_rms,
         "rms_acquired": rms(acquired),
         "accepted": sum(f == "ok" for f in frames),
         "frames": len(frames),
@@ -94,17 +102,19 @@ def main(argv):
     work = argv[0]
     print("| scenario | truth frames | runs | accepted | runs with no frame accepted | "
           "RMS from 10 s x / y / z (m) | the same, runs that acquired | "
+          "error / sigma RMS from 10 s x / y / z | "
           "NEES [95% bounds of the mean] | NIS [95% bounds of the mean] | divergent |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     out = {}
     for scenario in sorted(os.listdir(work)):
         sdir = os.path.join(work, scenario)
         if not os.path.isdir(sdir):
             continue
-        seeds = sorted(d for d in os.listdir(sdir) if d.isdigit())
+        # the same seeds for both generators: those whose two replays are complete
+        seeds = sorted(d for d in os.listdir(sdir) if d.isdigit() and all(
+            os.path.isfile(os.path.join(sdir, d, g, "summary.json")) for g in ("own", "truth2")))
         for gen, label in (("own", "prenav's truth pipeline"), ("truth2", "truth2 (Embree)")):
-            runs = [read_run(os.path.join(sdir, s, gen)) for s in seeds
-                    if os.path.isfile(os.path.join(sdir, s, gen, "summary.json"))]
+            runs = [read_run(os.path.join(sdir, s, gen)) for s in seeds]
             if not runs:
                 continue
             p = pooled(runs)
@@ -115,6 +125,8 @@ def main(argv):
                   f"{p['rms'][0]:.3f} / {p['rms'][1]:.3f} / {p['rms'][2]:.3f} | "
                   f"{p['rms_acquired'][0]:.3f} / {p['rms_acquired'][1]:.3f} / "
                   f"{p['rms_acquired'][2]:.3f} | "
+                  f"{p['error_over_sigma_rms'][0]:.2f} / {p['error_over_sigma_rms'][1]:.2f} / "
+                  f"{p['error_over_sigma_rms'][2]:.2f} | "
                   f"{p['nees']:.2f} [{p['nees_bounds'][0]:.2f}, {p['nees_bounds'][1]:.2f}] "
                   f"{verdict(p['nees'], p['nees_bounds'])} | "
                   f"{p['nis']:.2f} [{p['nis_bounds'][0]:.2f}, {p['nis_bounds'][1]:.2f}] "
