@@ -10,7 +10,7 @@ import pytest
 from PIL import Image
 
 from conftest import ROOT
-from truth2 import airframe, dataset, emission, frames
+from truth2 import airframe, dataset, emission
 from truth2.detector import Detector, gaussian_blur
 from truth2.render import RunRenderer
 
