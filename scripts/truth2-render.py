@@ -37,8 +37,14 @@ def _plain(x):
     return x
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line naming the argument, exit status 2
+        print(f"truth2-render: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
 def main(argv):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = _Parser(description=__doc__.split("\n\n")[0])
     ap.add_argument("dataset", help="recorded dataset (prenav_sim --write-dataset)")
     ap.add_argument("out", help="new dataset folder (must not exist)")
     ap.add_argument("--seed", type=int, default=1, help="seed of this run's draws (default 1)")

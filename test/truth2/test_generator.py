@@ -178,3 +178,10 @@ def test_bad_input_is_one_message_naming_the_file_and_exit_2(tmp_path):
     assert r.returncode == 2
     assert os.path.join(str(missing), "cam0", "sensor.yaml") in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "out").exists()
+
+
+def test_a_bad_argument_is_one_line_naming_it_and_exit_2(tmp_path):
+    r = subprocess.run([sys.executable, RENDER, str(tmp_path), str(tmp_path / "o"),
+                        "--supersample", "0"], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip().splitlines() == [
+        "truth2-render: --supersample: must be 1..8, got 0"]
