@@ -48,4 +48,8 @@ skip+='|^update_sigma_point_search_test[.]SigmaPointSearch[.](TrackingErrorIsThe
 skip+='|^update_r_calibration_test[.]RCalibration[.].*NormalisedErrorsHaveUnitVarianceOnAverage$'
 skip+='|^sim_image_consistency_test[.]ImageConsistency[.]PrecontactOnFramesThePredictionDidNotDraw$'
 skip+='|^sim_parity_test[.]SimParity[.]ImageRunIsTheSameBitForBitAloneTwiceAndInAnEnsemble$'
+# - the two display app runs (a dataset replayed with and without --overlay/--mcap, 12-20 s
+#   each in the normal build): the overlay writer and the MCAP bundle they drive run here in
+#   test/viz/overlay_test.cpp, and the replay itself in the replay app tests.
+skip+='|^apps_viz_app_test[.]VizApp[.](OverlayWritesOneVideoFramePerImageAndChangesNoEstimate|McapHoldsEveryChannelWithItsSchemaAndCount)$'
 ctest --test-dir "$build_dir" --output-on-failure -j"$jobs" -E "$skip"

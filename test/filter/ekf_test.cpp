@@ -264,7 +264,13 @@ TEST(FilterEkf, CovarianceStepUsesTheMeanSpecificForceInNed) {
   error_dynamics(f.nominal(), dv_n / (n * dt), fx.config, F, G);
   Mat24 Phi, Qd;
   van_loan(F, G, fx.config.noise_psd(), n * dt, Phi, Qd);
-  const Mat24 expected = Phi * P0 * Phi.transpose() + Qd;
+  Mat24 expected = Phi * P0 * Phi.transpose() + Qd;
+  // ... and the second-order lead-velocity term (model.hpp), the first period after the start
+  // (no update yet): its moment at the stepped attitude covariance times T^2.
+  const double T = n * dt;
+  expected.block<3, 3>(ix::kPosL, ix::kPosL) +=
+      T * T *
+      lead_velocity_second_order_moment(f.nominal(), expected.block<3, 3>(ix::kAttL, ix::kAttL));
   const Vec24 d = expected.diagonal().cwiseSqrt();
   const Mat24 Dinv = d.cwiseInverse().asDiagonal();
   EXPECT_LT((Dinv * (f.covariance() - expected) * Dinv).cwiseAbs().maxCoeff(), 1e-6);
@@ -379,9 +385,9 @@ TEST(FilterEkf, InflationKeepsTheCorrelationsWithTheConsiderParameters) {
     constexpr int kUsed = 9;
     Eigen::Matrix<double, kStateDim, kUsed> Xu;
     Eigen::Matrix<double, kUsed, kUsed> Cu;
-    const int used[kUsed] = {cx::kBoresight,     cx::kBoresight + 1, cx::kBoresight + 2,
-                             cx::kPoseBias,      cx::kPoseBias + 1,  cx::kPoseBias + 2,
-                             cx::kPoseBias + 3,  cx::kPoseBias + 4,  cx::kPoseBias + 5};
+    const int used[kUsed] = {cx::kBoresight,    cx::kBoresight + 1, cx::kBoresight + 2,
+                             cx::kPoseBias,     cx::kPoseBias + 1,  cx::kPoseBias + 2,
+                             cx::kPoseBias + 3, cx::kPoseBias + 4,  cx::kPoseBias + 5};
     for (int a = 0; a < kUsed; ++a) {
       Xu.col(a) = X.col(used[a]);
       for (int b = 0; b < kUsed; ++b) Cu(a, b) = C(used[a], used[b]);

@@ -3,6 +3,8 @@
 # synthetic pose sensor (truth [+] N(0, R)) in place of the image update - no renderer and no
 # image search, whose rasterisation and discrete steps differ between machines, so that every
 # number of the run depends on nothing but IEEE arithmetic and libm's last bits.
+# Re-recorded 2026-12-20: the second-order lead-velocity term of the covariance (issue 20,
+# filter/model.hpp) moves the acquisition's sigmas and what the gate and later updates do.
 scenario:
   name: precontact_nav_synthetic
   description: "pre-contact, straight and level, H764-G, synthetic pose sensor 1 Hz"
