@@ -14,6 +14,7 @@
 #include <prenav/render/model.hpp>
 #include <prenav/sim/monte_carlo.hpp>
 #include <prenav/sim/scenario.hpp>
+#include <prenav/sim/sensor_effects.hpp>
 #include <prenav/sim/truth_frames.hpp>
 
 #include <opencv2/imgproc.hpp>
@@ -93,19 +94,7 @@ class TruthRig {
       const py::gil_scoped_release unlocked;  // the render takes tens of ms
       f = frames_->frame(wing.t_s, p.boxplus(jitter), C_c_n);
     }
-    const prenav::sim::ImageSensorConfig& ic = s_.image;
-    if (ic.blur_sigma_px > 0.0) {
-      cv::GaussianBlur(f, f, cv::Size(), ic.blur_sigma_px, ic.blur_sigma_px);
-    }
-    if (ic.noise_sigma > 0.0) {
-      cv::Mat g;
-      f.convertTo(g, CV_32F);
-      cv::Mat noise(g.size(), CV_32F);
-      cv::RNG cv_rng(sensor_rng_());
-      cv_rng.fill(noise, cv::RNG::NORMAL, 0.0, ic.noise_sigma);
-      g += noise;
-      g.convertTo(f, CV_8U);
-    }
+    prenav::sim::apply_sensor_effects(f, s_.image, sensor_rng_);
     py::array_t<std::uint8_t> a({f.rows, f.cols});
     for (int r = 0; r < f.rows; ++r) std::memcpy(a.mutable_data(r, 0), f.ptr(r), f.cols);
     return a;

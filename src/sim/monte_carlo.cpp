@@ -11,6 +11,7 @@
 #include <prenav/render/batch_renderer.hpp>
 #include <prenav/render/model.hpp>
 #include <prenav/sim/monte_carlo.hpp>
+#include <prenav/sim/sensor_effects.hpp>
 #include <prenav/sim/truth_frames.hpp>
 #include <prenav/vision/undistort.hpp>
 
@@ -469,18 +470,7 @@ RunResult MonteCarlo::run_with(int run_index, SensorRig* rig, const std::atomic<
         } else if (!redelivered) {
           frame = rig->render_truth(truth_pose.boxplus(jitter));
         }
-        if (!redelivered && ic.blur_sigma_px > 0.0) {
-          cv::GaussianBlur(frame, frame, cv::Size(), ic.blur_sigma_px, ic.blur_sigma_px);
-        }
-        if (!redelivered && ic.noise_sigma > 0.0) {
-          cv::Mat f;
-          frame.convertTo(f, CV_32F);
-          cv::Mat noise(f.size(), CV_32F);
-          cv::RNG cv_rng(sensor_rng());
-          cv_rng.fill(noise, cv::RNG::NORMAL, 0.0, ic.noise_sigma);
-          f += noise;
-          f.convertTo(frame, CV_8U);  // the sensor quantises and saturates
-        }
+        if (!redelivered) apply_sensor_effects(frame, ic, sensor_rng);
         if (fault == FrameFault::kBlank) blank_frame(frame, faults.blank_level);
         if (fault == FrameFault::kOccluded) occlude(frame, faults, fault_rng);
         if (dataset != nullptr) dataset->write_image(t_s, frame);  // the frame searched below

@@ -118,14 +118,8 @@ TEST_P(DirectAt, PerGroupGainsAndASkyGradientAreFittedAway) {
   expect_within(track(frame, truth(), small_offset()), truth(), 4.0, "photometric");
 }
 
-// Glare over the airframe leaves a compact unexplained region inside the silhouette: refused
-// as occluded. Clouds behind the tanker are outside it: accepted.
-TEST_P(DirectAt, GlareIsRefusedCloudsAreNot) {
-  const cv::Mat clean = testing::tanker_frame(truth());
-  cv::Mat glare = clean.clone();
-  cv::circle(glare, cv::Point(glare.cols / 2, glare.rows / 2), 40, cv::Scalar(255), cv::FILLED);
-  const UpdateResult g = track(glare, truth(), small_offset());
-  EXPECT_EQ(g.status, UpdateStatus::kOccluded) << status_name(g.status) << " " << g.reason;
+// The frame with 25 blurred blobs of 60 levels in its black sky only (clouds behind the tanker).
+cv::Mat with_clouds(const cv::Mat& clean) {
   cv::Mat clouds = clean.clone();
   const cv::Mat sky = clean == 0;
   cv::Mat blobs(clean.size(), CV_8U, cv::Scalar(0));
@@ -136,6 +130,18 @@ TEST_P(DirectAt, GlareIsRefusedCloudsAreNot) {
   }
   cv::GaussianBlur(blobs, blobs, cv::Size(), 4.0);
   blobs.copyTo(clouds, sky);
+  return clouds;
+}
+
+// Glare over the airframe leaves a compact unexplained region inside the silhouette: refused
+// as occluded. Clouds behind the tanker are outside it: accepted.
+TEST_P(DirectAt, GlareIsRefusedCloudsAreNot) {
+  const cv::Mat clean = testing::tanker_frame(truth());
+  cv::Mat glare = clean.clone();
+  cv::circle(glare, cv::Point(glare.cols / 2, glare.rows / 2), 40, cv::Scalar(255), cv::FILLED);
+  const UpdateResult g = track(glare, truth(), small_offset());
+  EXPECT_EQ(g.status, UpdateStatus::kOccluded) << status_name(g.status) << " " << g.reason;
+  const cv::Mat clouds = with_clouds(clean);
   const UpdateResult c = track(clouds, truth(), small_offset());
   ASSERT_TRUE(c.ok()) << status_name(c.status) << " " << c.reason;
   // Clouds at the edges pull less than they would unweighted; not nothing: 6 sigma.
@@ -153,16 +159,7 @@ TEST_P(DirectAt, DownWeightedPixelsAreTheCloudsNotTheTanker) {
   const UpdateResult c0 = track(clean, truth(), small_offset());
   ASSERT_TRUE(c0.ok()) << c0.reason;
   ASSERT_FALSE(c0.downweighted.empty());
-  cv::Mat clouds = clean.clone();
-  const cv::Mat sky = clean == 0;
-  cv::Mat blobs(clean.size(), CV_8U, cv::Scalar(0));
-  std::mt19937_64 rng(5);
-  std::uniform_int_distribution<int> ux(0, clean.cols - 1), uy(0, clean.rows - 1);
-  for (int k = 0; k < 25; ++k) {
-    cv::circle(blobs, cv::Point(ux(rng), uy(rng)), 12, cv::Scalar(60), cv::FILLED);
-  }
-  cv::GaussianBlur(blobs, blobs, cv::Size(), 4.0);
-  blobs.copyTo(clouds, sky);
+  const cv::Mat clouds = with_clouds(clean);
   const UpdateResult c = track(clouds, truth(), small_offset());
   ASSERT_TRUE(c.ok()) << c.reason;
   ASSERT_EQ(c.downweighted.type(), CV_8U);
@@ -170,7 +167,8 @@ TEST_P(DirectAt, DownWeightedPixelsAreTheCloudsNotTheTanker) {
   ASSERT_EQ(clean.cols % c.downweighted.cols, 0);
   EXPECT_EQ(clean.cols / c.downweighted.cols, clean.rows / c.downweighted.rows);
   cv::Mat cloud_px;
-  cv::resize((blobs > 5) & sky, cloud_px, c.downweighted.size(), 0, 0, cv::INTER_NEAREST);
+  // The cloud pixels: in the sky (black in the clean frame) and brighter than 5 levels there.
+  cv::resize((clouds > 5) & (clean == 0), cloud_px, c.downweighted.size(), 0, 0, cv::INTER_NEAREST);
   // Grown by a pixel: the level's blur spreads a cloud's edge by about one.
   cv::dilate(cloud_px, cloud_px, cv::Mat());
   const int marked = cv::countNonZero(c.downweighted);
