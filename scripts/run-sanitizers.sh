@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Build the test suite, the apps it runs and the libFuzzer targets with AddressSanitizer +
-# UndefinedBehaviorSanitizer (clang, -O1) and run the suite under ctest. Any sanitizer report
+# Build the library's unit tests and the libFuzzer targets with AddressSanitizer +
+# UndefinedBehaviorSanitizer (clang, -O1) and run those tests under ctest. Any sanitizer report
 # fails the test that produced it (-fno-sanitize-recover=all, halt_on_error=1). Benchmarks
 # are not built. One clang build serves both this script and scripts/run-fuzzers.sh
 # (PRENAV_FUZZ=ON instruments the library for libFuzzer as well; the tests link it without
@@ -23,7 +23,27 @@ cmake -S . -B "$build_dir" -G Ninja \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" \
   -DPRENAV_FUZZ=ON -DPRENAV_BUILD_BENCHMARKS=OFF -DPRENAV_WERROR=OFF
-cmake --build "$build_dir" -j"$jobs"
+# What runs under the sanitizers: the library's unit tests, stage by stage (the test files of
+# test/<stage>/, stages below), and the fuzz targets. Not built here (all run in the normal
+# build, and CI has 30 minutes on 2 cores):
+# - test/apps and test/sim: they drive the apps and the simulator, thin layers over the same
+#   library code the unit tests run here, as processes and ensembles (minutes under ASan);
+# - filter_monte_carlo_test: 200-run Monte Carlo ensembles of the filter's pure Eigen algebra
+#   (a quarter of the normal suite's test time), whose every code path the filter's own unit
+#   tests run here once.
+stages=(geo io ins dynamics filter render vision update nav eval replay viz)
+targets=(prenav_shaders)
+for stage in "${stages[@]}"; do
+  for src in test/"$stage"/*_test.cpp; do
+    name=${stage}_$(basename "$src" .cpp)
+    [ "$name" = filter_monte_carlo_test ] && continue
+    targets+=("$name")
+  done
+done
+for src in test/fuzz/*_fuzz.cpp; do
+  targets+=("fuzz_$(basename "$src" _fuzz.cpp)")
+done
+cmake --build "$build_dir" -j"$jobs" --target "${targets[@]}"
 
 export ASAN_OPTIONS="halt_on_error=1:abort_on_error=0:detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
@@ -35,21 +55,12 @@ export LSAN_OPTIONS="suppressions=${src_dir}/scripts/lsan.supp:print_suppression
 for dri in /usr/lib/*/dri/swrast_dri.so; do
   if [ -f "$dri" ]; then export LD_PRELOAD="$dri"; fi
 done
-# Not run here (all run in the normal build):
-# - the consumer test builds an outside project against the installed (sanitized) library with
-#   the consumer's own flags; it checks packaging, not memory safety;
-# - the statistical ensembles (the sigma-point and R-calibration normalised errors, the
-#   sigma-point accuracy ensemble, the independent-frames consistency run) and the image parity
-#   run: each repeats, tens of times, frames whose every code path a single-frame test of the
-#   same file runs here once; together they are 37% of the suite's test time (87 of 236 s in
-#   the normal build's ctest cost data, 2026-12-20) and CI has 30 minutes on 2 cores.
-skip='^consumer_find_package$'
-skip+='|^update_sigma_point_search_test[.]SigmaPointSearch[.](TrackingErrorIsTheGaussNewtonSearchsOnTheSameFrames|NormalisedErrorsHaveUnitVarianceOnAverage)$'
+# Of the unit tests built, not run here (they run in the normal build): the statistical
+# ensembles (the sigma-point and R-calibration normalised errors, the sigma-point accuracy
+# ensemble). Each repeats, tens of times, frames whose every code path a single-frame test of
+# the same file runs here once. The consumer test (packaging, not memory safety), the Python
+# tests and the second truth generator are not among the targets.
+skip='^update_sigma_point_search_test[.]SigmaPointSearch[.](TrackingErrorIsTheGaussNewtonSearchsOnTheSameFrames|NormalisedErrorsHaveUnitVarianceOnAverage)$'
 skip+='|^update_r_calibration_test[.]RCalibration[.].*NormalisedErrorsHaveUnitVarianceOnAverage$'
-skip+='|^sim_image_consistency_test[.]ImageConsistency[.]PrecontactOnFramesThePredictionDidNotDraw$'
-skip+='|^sim_parity_test[.]SimParity[.]ImageRunIsTheSameBitForBitAloneTwiceAndInAnEnsemble$'
-# - the two display app runs (a dataset replayed with and without --overlay/--mcap, 12-20 s
-#   each in the normal build): the overlay writer and the MCAP bundle they drive run here in
-#   test/viz/overlay_test.cpp, and the replay itself in the replay app tests.
-skip+='|^apps_viz_app_test[.]VizApp[.](OverlayWritesOneVideoFramePerImageAndChangesNoEstimate|McapHoldsEveryChannelWithItsSchemaAndCount)$'
-ctest --test-dir "$build_dir" --output-on-failure -j"$jobs" -E "$skip"
+only="^($(IFS='|'; echo "${targets[*]}"))[.]"
+ctest --test-dir "$build_dir" --output-on-failure -j"$jobs" -R "$only" -E "$skip"

@@ -39,6 +39,15 @@ set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 900)
 
 # The closed loop's controller, phase logic, metrics and scenario keys (issue 22): Debian's
 # python3 with NumPy and PyYAML; no flight dynamics model (jsbsim) is imported.
+# Builds without the bindings (the sanitizer build, PRENAV_BUILD_PYTHON=OFF) find the
+# interpreter here: an empty COMMAND would run the script itself, which is not executable.
+if(NOT PRENAV_PYTHON_EXECUTABLE)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 COMPONENTS Interpreter REQUIRED)
+  set(PRENAV_PYTHON_EXECUTABLE ${Python3_EXECUTABLE})
+endif()
 add_test(NAME closed_loop_pieces
   COMMAND ${PRENAV_PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/closed_loop/test_closed_loop.py)
 set_tests_properties(closed_loop_pieces PROPERTIES TIMEOUT 120)
