@@ -145,23 +145,47 @@ UpdateResult gauss_newton_acquire(const Context& ctx, const std::vector<PoseRend
   auto good = [&](const UpdateResult& u) {
     return u.ok() && u.correlation >= gn.prealign_retry_correlation;
   };
+  const auto search_from = [&](const RelativePose& start) {
+    const Context c2{ctx.cfg, start,          ctx.pivot, ctx.P,
+                     ctx.L,   ctx.frame_gray, ctx.t_s,   ctx.direct_maps};
+    UpdateResult r2 = search(c2, levels, UpdateResult{});
+    best.render_calls += r2.render_calls;
+    best.tiles_rendered += r2.tiles_rendered;
+    best.iterations += r2.iterations;
+    if (r2.ok() && (!best.ok() || r2.correlation > best.correlation)) {
+      r2.render_calls = best.render_calls;
+      r2.tiles_rendered = best.tiles_rendered;
+      r2.iterations = best.iterations;
+      best = std::move(r2);
+    }
+  };
+  // A search that ended on a pose the occlusion check refused (more of the silhouette
+  // unexplained than an occluder-free frame leaves) converged somewhere, from a prior metres
+  // wide often short of the truth: first the pyramid once more from there, as the next frame
+  // would start (6 of the main job's 30 first frames ended so).
+  if (res.status == UpdateStatus::kOccluded) search_from(res.measurement.pose);
   for (int axis = kDof - 1; axis >= kDof - 2 && !good(best); --axis) {
     for (double sign : {1.0, -1.0}) {
       const Vec6 d =
           sign * std::sqrt(std::max(0.0, eig.eigenvalues()(axis))) * eig.eigenvectors().col(axis);
-      const RelativePose start = ctx.pivot.plus(ctx.prior, d);
-      const Context c2{ctx.cfg, start,          ctx.pivot, ctx.P,
-                       ctx.L,   ctx.frame_gray, ctx.t_s,   ctx.direct_maps};
-      UpdateResult r2 = search(c2, levels, UpdateResult{});
-      best.render_calls += r2.render_calls;
-      best.tiles_rendered += r2.tiles_rendered;
-      best.iterations += r2.iterations;
-      if (r2.ok() && (!best.ok() || r2.correlation > best.correlation)) {
-        r2.render_calls = best.render_calls;
-        r2.tiles_rendered = best.tiles_rendered;
-        r2.iterations = best.iterations;
-        best = std::move(r2);
-      }
+      search_from(ctx.pivot.plus(ctx.prior, d));
+    }
+  }
+  // Attitude hypotheses: the widest axis of the prior's attitude block (the lead's heading:
+  // 5 deg in P0, turned into metres of position by the lead model by the first frame) at
+  // +/- 1, 2 and 3 sigma, the position the prior's; the pre-alignment of each start moves the
+  // position onto the frame's silhouette. On the main job (30 runs, seed 1) they took the
+  // first frames accepted from 22 to 25 of 30: the searches they replace ended in false
+  // basins (tens of degrees of roll, metres of range) that the occlusion check refused.
+  if (!good(best)) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> att(ctx.P.bottomRightCorner<3, 3>());
+    const geo::Vec3 axis = att.eigenvectors().col(2);
+    const double sigma = std::sqrt(std::max(0.0, att.eigenvalues()(2)));
+    for (double k : {1.0, -1.0, 2.0, -2.0, 3.0, -3.0}) {
+      if (good(best)) break;
+      Vec6 d = Vec6::Zero();
+      d.tail<3>() = k * sigma * axis;
+      search_from(ctx.pivot.plus(ctx.prior, d));
     }
   }
   return best;

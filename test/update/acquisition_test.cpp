@@ -127,6 +127,30 @@ TEST_P(Acquisition, TankerOutsideThePredictedViewIsFound) {
   EXPECT_TRUE(tracking_start(e));
 }
 
+// The direct search (the realistic scenarios' search) from where a second unaided leaves the
+// prediction when the heading starts 2 sigma off (precontact_nav_realistic run 2, seed 1: the
+// lead model flies 200 m/s at 10 deg to the receiver, 12 / -29 / -8 m off at the first
+// frame, sigmas 8 / 19 / 8 m), to a tracking start. On this same-model frame it acquires with
+// or without the coarse levels' hand-over of direct_search.cpp (each step past the ROI's
+// slack); the realistic frames where that hand-over matters are the main job's (README).
+TEST_P(Acquisition, DirectSearchFromTheDriftOfAnUnaidedSecond) {
+  const double sign = GetParam() == 0 ? 1.0 : -1.0;
+  const geo::RelativePose truth = testing::precontact_pose();
+  UpdateConfig cfg;
+  cfg.search = SearchKind::kDirect;
+  ImageUpdater updater(cfg, rig().pyramid->levels());
+  geo::Vec6 d = geo::Vec6::Zero();
+  d.head<3>() << sign * 25.0, 5.0, -8.0;  // camera axes: right, down, along the boresight
+  d.tail<3>() = sign * 10.0 * kDegToRad * (truth.C_L_c * geo::Vec3::UnitZ());  // lead heading
+  geo::Vec6 sigma;
+  sigma << 19.0, 8.0, 8.0, 2.0 * kDegToRad, 2.0 * kDegToRad, 7.0 * kDegToRad;
+  const UpdateResult r =
+      updater.update(truth.boxplus(d), sigma.cwiseAbs2().asDiagonal(), frame_at(truth));
+  ASSERT_TRUE(r.ok()) << status_name(r.status) << ": " << r.reason;
+  const geo::Vec6 e = r.measurement.pose.boxminus(truth);
+  EXPECT_TRUE(tracking_start(e));
+}
+
 // A frame of another place altogether (the prediction 15 m off with a tracking prior of 5 cm):
 // whatever the search settles on is a poor match and must come back as a status.
 TEST(Acquisition, FalseMatchIsAStatusNotAMeasurement) {
