@@ -1,7 +1,7 @@
 #pragma once
 // A fixed-capacity double-ended queue over storage allocated once: push_back, pop_front,
 // insert in the middle and truncation, none of which allocate. The navigator's history
-// (navigator.cpp) keeps its IMU samples, snapshots and events in these, so feed_imu() never
+// (navigator_impl.hpp) keeps its IMU samples, snapshots and events in these, so feed_imu() never
 // touches the heap.
 #include <cassert>
 #include <cstddef>
