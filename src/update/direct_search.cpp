@@ -288,7 +288,11 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
       }
     }
     x = x_acc;
-    if (!have_acc) {
+    // A coarse level whose steps each moved the model past the ROI's slack (acquisition from a
+    // wide prior: every iteration a new ROI, so no cost to compare) still ends at its last
+    // accepted point: the next, finer level takes it from there. The finest level must end on
+    // an accepted linearisation (its cost and weights are the measurement's).
+    if (!have_acc && (last_level || accepted == 0)) {
       return failure(std::move(r), UpdateStatus::kLostTarget,
                      "the direct search kept moving the tanker out of its region of interest");
     }
