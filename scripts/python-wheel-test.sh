@@ -8,7 +8,7 @@
 #   scripts/python-wheel-test.sh
 #
 # PYTHON (default python3) picks the interpreter of the venv; CMAKE_BUILD_PARALLEL_LEVEL
-# (default 2) the build's jobs. Needs the network to reach PyPI (numpy, the build requirements).
+# (default 2) the build's jobs; PRENAV_WHEEL_BUILD_DIR the build folder (below). Needs the network to reach PyPI (numpy, the build requirements).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 python="${PYTHON:-python3}"
@@ -24,7 +24,14 @@ py="$work/venv/bin/python"
 "${pip[@]}" install -q numpy
 
 start=$SECONDS
-"${pip[@]}" wheel -q --no-deps -w "$work/wheelhouse" "$root"
+# PRENAV_WHEEL_BUILD_DIR: scikit-build-core's build folder (default: a temporary one). CI puts
+# it beside build/ in the tree, so that with ccache (CCACHE_BASEDIR the tree) the library's
+# sources compile with the same relative paths as build/'s did and are cache hits.
+settings=()
+if [[ -n "${PRENAV_WHEEL_BUILD_DIR:-}" ]]; then
+  settings=(--config-settings=build-dir="$PRENAV_WHEEL_BUILD_DIR")
+fi
+"${pip[@]}" wheel -q --no-deps -w "$work/wheelhouse" "${settings[@]}" "$root"
 echo "python-wheel-test: wheel built in $((SECONDS - start)) s:" "$work"/wheelhouse/*.whl
 "${pip[@]}" install -q "$work"/wheelhouse/prenav-*.whl
 
