@@ -145,8 +145,12 @@ class Bindings(unittest.TestCase):
         # 100000 runs (hours); SIGINT a second after the call starts. The runs stop at their
         # next epoch (milliseconds) and the interpreter thread looks for signals every 0.1 s;
         # 30 s only bounds a loaded CI machine (before the fix the call went on for hours).
+        # Python installs its SIGINT handler only where the parent left SIGINT at its default:
+        # a shell ignores it for the commands it starts in the background (nohup ... &), and
+        # the child would then ignore Ctrl-C too. The handler is installed here explicitly.
         code = textwrap.dedent(f"""
-            import sys
+            import signal, sys
+            signal.signal(signal.SIGINT, signal.default_int_handler)
             sys.path.insert(0, {PACKAGE_PARENT!r})
             import prenav
             print("started", flush=True)
