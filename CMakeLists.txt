@@ -66,6 +66,11 @@ set(PRENAV_CONFIG_SOURCE_DIR ${PROJECT_SOURCE_DIR}/config)
 set(PRENAV_ASSET_SOURCE_DIR ${PROJECT_SOURCE_DIR}/assets)
 
 add_subdirectory(src)
+# The interpreter of the bindings and of the Python tests: Debian's, which python3-numpy
+# serves, unless one is named (-DPython3_EXECUTABLE) or a wheel's build environment sets it.
+if(NOT SKBUILD AND NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
 # The bindings load into an uninstrumented interpreter: not in sanitizer and fuzzer builds.
 if(PRENAV_BUILD_PYTHON AND NOT PRENAV_SANITIZE AND NOT PRENAV_FUZZ)
   add_subdirectory(src/python)

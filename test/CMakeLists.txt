@@ -42,10 +42,7 @@ set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 900)
 # Builds without the bindings (the sanitizer build, PRENAV_BUILD_PYTHON=OFF) find the
 # interpreter here: an empty COMMAND would run the script itself, which is not executable.
 if(NOT PRENAV_PYTHON_EXECUTABLE)
-  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
-    set(Python3_EXECUTABLE /usr/bin/python3)
-  endif()
-  find_package(Python3 COMPONENTS Interpreter REQUIRED)
+  find_package(Python3 COMPONENTS Interpreter REQUIRED)  # the top level's choice
   set(PRENAV_PYTHON_EXECUTABLE ${Python3_EXECUTABLE})
 endif()
 add_test(NAME closed_loop_pieces
