@@ -31,6 +31,7 @@
 
 #include "cli.hpp"
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
@@ -123,6 +124,11 @@ int main(int argc, char** argv) {
   int ok = 0, tried = 0, unusable = 0, no_truth = 0;
   std::vector<double> lat, ren;
   std::vector<int> iters;
+  // The part separation (update.direct.part_separation): its statistics over the frames where
+  // parts were tested, the exclusions per part, and the frames refused as parts_disagree.
+  std::vector<double> part_q;
+  std::array<int, 4> excluded{};
+  int disagree = 0;
   // The export's table, committed (renamed into place) only when every frame is written.
   std::unique_ptr<io::AtomicFile> poses;
   if (!export_dir.empty()) {
@@ -189,6 +195,9 @@ int main(int argc, char** argv) {
                                pose_text(start), update::status_name(r.status), 1e3 * r.latency_s));
     }
     lat.push_back(1e3 * r.latency_s);
+    if (r.parts_tested > 0) part_q.push_back(r.part_statistic);
+    if (r.excluded_part >= 0 && r.ok()) ++excluded[static_cast<std::size_t>(r.excluded_part)];
+    disagree += r.status == update::UpdateStatus::kPartsDisagree;
     ren.push_back(1e3 * (r.render_s + r.readback_s));
     iters.push_back(r.iterations);
     if (!r.ok()) {
@@ -241,6 +250,17 @@ int main(int argc, char** argv) {
              mean(1), mean(2), mean(3) * kRadToDeg, mean(4) * kRadToDeg, mean(5) * kRadToDeg);
   fmt::print("mean e^T R^-1 e {:.2f}; with B P_cc B^T {:.2f} (chi2(6): 6)\n",
              ok > 0 ? nees_r / ok : NAN, ok > 0 ? nees_c / ok : NAN);
+  if (!part_q.empty()) {
+    std::sort(part_q.begin(), part_q.end());
+    const auto at = [&](double f) {
+      return part_q[std::min(part_q.size() - 1, static_cast<std::size_t>(f * part_q.size()))];
+    };
+    fmt::print(
+        "parts tested in {} frames: largest separation chi2 median {:.2f}, p90 {:.2f}, max "
+        "{:.2f}; excluded fore {} aft {} left {} right {}; parts_disagree {}\n",
+        part_q.size(), at(0.5), at(0.9), part_q.back(), excluded[0], excluded[1], excluded[2],
+        excluded[3], disagree);
+  }
   if (unusable > 0) {
     fmt::print(stderr, "prenav_probe: {} frame(s) could not be used (bad input)\n", unusable);
     return apps::kBadInput;

@@ -271,7 +271,7 @@ STATUS_COLOURS = {"ok": "#2ca02c", "gated": "#ff7f0e", "occluded": "#9467bd",
                   "covariance_not_pd": "#000000", "no_target": "#7f7f7f",
                   "repeated_frame": "#8c564b", "invalid_frame": "#393b79", "bad_image": "#5254a3",
                   "dropout": "#17becf", "pending": "#c7c7c7", "dropped_busy": "#9edae5",
-                  "too_old": "#6b6ecf", "too_late": "#9c9ede", "none": "#ffffff"}
+                  "too_old": "#6b6ecf", "too_late": "#9c9ede", "parts_disagree": "#bd9e39", "none": "#ffffff"}
 
 
 def status_strip(t, runs, files, sub, path):

@@ -65,7 +65,8 @@ typedef enum prenav_outcome {
   PRENAV_OUTCOME_PENDING = 14,
   PRENAV_OUTCOME_DROPPED_BUSY = 15,
   PRENAV_OUTCOME_TOO_OLD = 16,
-  PRENAV_OUTCOME_TOO_LATE = 17
+  PRENAV_OUTCOME_TOO_LATE = 17,
+  PRENAV_OUTCOME_PARTS_DISAGREE = 18
 } prenav_outcome;
 
 /* The filter's initial estimate: the receiver (wing) as its INS keeps it, the tanker (lead)

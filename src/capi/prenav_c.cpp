@@ -28,7 +28,8 @@ using prenav::nav::FrameOutcome;
 static_assert(static_cast<int>(FrameOutcome::kAccepted) == PRENAV_OUTCOME_ACCEPTED &&
                   static_cast<int>(FrameOutcome::kOccluded) == PRENAV_OUTCOME_OCCLUDED &&
                   static_cast<int>(FrameOutcome::kInvalidFrame) == PRENAV_OUTCOME_INVALID_FRAME &&
-                  static_cast<int>(FrameOutcome::kTooLate) == PRENAV_OUTCOME_TOO_LATE,
+                  static_cast<int>(FrameOutcome::kTooLate) == PRENAV_OUTCOME_TOO_LATE &&
+                  static_cast<int>(FrameOutcome::kPartsDisagree) == PRENAV_OUTCOME_PARTS_DISAGREE,
               "prenav_outcome must follow nav::FrameOutcome");
 
 constexpr prenav::io::EnumName<prenav_status> kStatusNames[] = {
@@ -290,7 +291,7 @@ const char* prenav_status_name(prenav_status status) {
 }
 
 const char* prenav_outcome_name(int outcome) {
-  if (outcome < 0 || outcome > PRENAV_OUTCOME_TOO_LATE) return "?";
+  if (outcome < 0 || outcome > PRENAV_OUTCOME_PARTS_DISAGREE) return "?";
   return prenav::nav::outcome_name(static_cast<FrameOutcome>(outcome));
 }
 

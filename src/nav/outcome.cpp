@@ -22,6 +22,8 @@ FrameOutcome outcome_of(update::UpdateStatus status) {
       return FrameOutcome::kUnobservable;
     case update::UpdateStatus::kOccluded:
       return FrameOutcome::kOccluded;
+    case update::UpdateStatus::kPartsDisagree:
+      return FrameOutcome::kPartsDisagree;
   }
   return FrameOutcome::kIterationCap;
 }
@@ -36,6 +38,7 @@ OutcomeClass outcome_class(FrameOutcome o) {
     case FrameOutcome::kGated:
     case FrameOutcome::kOccluded:
     case FrameOutcome::kRepeatedFrame:
+    case FrameOutcome::kPartsDisagree:
       return OutcomeClass::kGated;
     case FrameOutcome::kNoTarget:
     case FrameOutcome::kAllTilesEmpty:
@@ -60,6 +63,7 @@ std::optional<filter::UpdateHealth> monitor_class(FrameOutcome o) {
   switch (o) {
     case FrameOutcome::kRepeatedFrame:
     case FrameOutcome::kOccluded:
+    case FrameOutcome::kPartsDisagree:
       return filter::UpdateHealth::kGated;
     case FrameOutcome::kNoTarget:
     case FrameOutcome::kAllTilesEmpty:

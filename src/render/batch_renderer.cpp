@@ -1,7 +1,6 @@
 #include <prenav/io/config.hpp>
-#include <prenav/render/batch_renderer.hpp>
-
 #include <prenav/io/data_paths.hpp>
+#include <prenav/render/batch_renderer.hpp>
 
 #include <epoxy/gl.h>
 #include <fmt/format.h>
@@ -158,11 +157,16 @@ std::vector<Vertex> vertices_of(const Mesh& mesh) {
 
 }  // namespace
 
+namespace {
+Eigen::Vector3f wing_span_L_m_of(const Mesh& mesh) { return wing_span_L_m(mesh); }
+}  // namespace
+
 struct BatchRenderer::Impl {
   RendererConfig config;
   CameraIntrinsics tile_camera;
   EglContext context;
   Eigen::Vector3f rotation_pivot_L_m;
+  Eigen::Vector3f wing_span_L_m;
   int max_tiles = 0;
   int w = 0, h = 0;
   bool reversed_z = false;
@@ -189,7 +193,8 @@ struct BatchRenderer::Impl {
       : config(c),
         tile_camera(c.tile_camera()),
         context(c.platform),
-        rotation_pivot_L_m(mesh.rotation_pivot_L_m) {
+        rotation_pivot_L_m(mesh.rotation_pivot_L_m),
+        wing_span_L_m(wing_span_L_m_of(mesh)) {
     setup(mesh);
   }
 
@@ -568,5 +573,6 @@ const EglContext& BatchRenderer::context() const { return impl_->context; }
 const Eigen::Vector3f& BatchRenderer::model_rotation_pivot_L_m() const {
   return impl_->rotation_pivot_L_m;
 }
+const Eigen::Vector3f& BatchRenderer::model_wing_span_L_m() const { return impl_->wing_span_L_m; }
 
 }  // namespace prenav::render

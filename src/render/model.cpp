@@ -427,6 +427,20 @@ std::vector<float> wing_span_weights(const Mesh& mesh) {
   return w;
 }
 
+Eigen::Vector3f wing_span_L_m(const Mesh& mesh) {
+  const std::vector<float> w = wing_span_weights(mesh);
+  float tip = 0.0f, aft = 0.0f;
+  bool any = false;
+  for (std::size_t v = 0; v < w.size(); ++v) {
+    if (!(w[v] > 0.0f)) continue;
+    const Eigen::Vector3f& p = mesh.positions_L[v];
+    tip = std::max(tip, std::abs(p.y()));
+    aft = any ? std::min(aft, p.x()) : p.x();
+    any = true;
+  }
+  return {2.0f, any ? tip : 0.0f, aft};
+}
+
 void bend_wings(Mesh& mesh, double tip_deflection_m) {
   const std::vector<float> w = wing_span_weights(mesh);
   for (std::size_t v = 0; v < w.size(); ++v) {

@@ -143,6 +143,15 @@ UpdateConfig UpdateConfig::from_config(const io::ConfigNode& node) {
     dc.roi_margin_px = d.get_int_in_range_or("roi_margin_px", 0, 10000, dc.roi_margin_px);
     dc.final_step_sigma = d.get_in_range_or("final_step_sigma", 0.0, 10.0, dc.final_step_sigma);
     dc.consider = d.get_bool_or("consider", dc.consider);
+    dc.wing_bend = d.get_bool_or("wing_bend", dc.wing_bend);
+    dc.part_separation = d.get_bool_or("part_separation", dc.part_separation);
+    dc.part_root_m = d.get_nonnegative_or("part_root_m", dc.part_root_m);
+    dc.part_sigma_m = d.get_nonnegative_or("part_sigma_m", dc.part_sigma_m);
+    dc.part_sigma_deg = d.get_in_range_or("part_sigma_deg", 0.0, 45.0, dc.part_sigma_deg);
+    dc.part_floor_m = d.get_nonnegative_or("part_floor_m", dc.part_floor_m);
+    dc.part_floor_deg = d.get_in_range_or("part_floor_deg", 0.0, 45.0, dc.part_floor_deg);
+    dc.part_false_alarm = d.get_in_range_or("part_false_alarm", 1e-12, 0.5, dc.part_false_alarm);
+    dc.min_part_px = d.get_int_in_range_or("min_part_px", 1, 1000000, dc.min_part_px);
     d.finish();
   }
   if (node.has("sigma_point")) {

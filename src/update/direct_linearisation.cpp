@@ -31,6 +31,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 namespace prenav::update::detail {
@@ -98,6 +99,8 @@ void gather(const cv::Mat& img, const Roi& roi, float* out) {
   }
 }
 
+}  // namespace
+
 // Z^T Z of the columns of Z, from float data, as a double matrix. Z is tall and narrow
 // (~1e4 x 10-16): a general symmetric rank-k product spent most of its time packing, and one
 // dot product per column pair over all rows re-read each column from the second-level cache
@@ -118,8 +121,6 @@ MatX gram(const MatXf& Z) {
   Hd.triangularView<Eigen::StrictlyUpper>() = Hd.transpose();
   return Hd;
 }
-
-}  // namespace
 
 // The robust scale of a linearisation's residuals: 1.4826 MAD over the informative pixels
 // (all valid ones when too few are), at least min_scale.
@@ -320,17 +321,36 @@ void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativeP
   const Eigen::Vector3f s_c = x.s_c.cast<float>();
   const Eigen::Vector3f piv = ctx.pivot.p_L.cast<float>();
   const auto fx = static_cast<float>(cam.fx), fy = static_cast<float>(cam.fy);
+  const float root = static_cast<float>(dc.part_root_m);
   L->M.leftCols<kDof>().setZero();
+  L->part.assign(static_cast<std::size_t>(n), kNoPart);
+  std::array<Eigen::Vector3d, kParts + 1> q_sum{};
+  std::array<int, kParts + 1> q_count{};
+  // The wing's bend (DirectConfig::wing_bend): its column, the translation's along the bend.
+  const std::optional<geo::Vec3> span =
+      dc.wing_bend ? renderer.model_wing_span_L_m() : std::optional<geo::Vec3>{};
+  VecXf bend;
+  if (span) bend = VecXf::Zero(n);
+  const float b_root = span ? static_cast<float>((*span)(0)) : 0.0f;
+  const float b_len = span ? static_cast<float>((*span)(1) - (*span)(0)) : 1.0f;
+  const float b_aft = span ? static_cast<float>((*span)(2)) : 0.0f;
+  const Eigen::Vector3f up_c = -C.col(2);  // -z_L in camera axes
   for (Eigen::Index k = 0; k < n; ++k) {
     const auto u = static_cast<std::size_t>(k);
     const int ey = roi.ys[u] + in_ext.y, ex = roi.xs[u] + in_ext.x;
     const cv::Vec4f& qb = sb.ptr<cv::Vec4f>(ey)[ex];
     const float cbv = qb[3];
-    if (!(cbv > 1e-3f) || L->w(k) == 0.0f) continue;
-    const float gxi = L->gx(k), gyi = L->gy(k);
-    if (gxi == 0.0f && gyi == 0.0f) continue;
+    if (!(cbv > 1e-3f)) continue;
     const float ic = 1.0f / cbv;
     const Eigen::Vector3f q(qb[0] * ic, qb[1] * ic, qb[2] * ic);
+    // Every pixel near the surface belongs to a part, also those that carry only the
+    // photometric parameters (a part left out takes its interior with it).
+    L->part[u] = part_of(q, piv.x(), root);
+    q_sum[L->part[u]] += q.cast<double>();
+    ++q_count[L->part[u]];
+    if (L->w(k) == 0.0f) continue;
+    const float gxi = L->gx(k), gyi = L->gy(k);
+    if (gxi == 0.0f && gyi == 0.0f) continue;
     const Eigen::Vector3f pc = s_c + C * q;
     if (!(pc.z() > 1e-3f)) continue;
     const float iz = 1.0f / pc.z();
@@ -345,9 +365,51 @@ void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativeP
     L->M(k, 3) = -jr.x();
     L->M(k, 4) = -jr.y();
     L->M(k, 5) = -jr.z();
+    if (span && q.x() >= b_aft) {
+      const float s = (std::abs(q.y()) - b_root) / b_len;
+      if (s > 0.0f) bend(k) = -dm_dpc.dot(std::min(s, 1.0f) * std::min(s, 1.0f) * up_c);
+    }
   }
-  // Normal equations with the photometric parameters marginalised (Schur complement), all
-  // from one symmetric product of sqrt(w) [J P r].
+  const bool add_bend = span && bend.squaredNorm() > 0.0f;
+  if (add_bend) {
+    const int p0 = L->p;
+    L->M.conservativeResize(Eigen::NoChange, kDof + p0 + 1);
+    L->M.col(kDof + p0) = bend;
+    L->p = p0 + 1;
+    L->bend = true;
+  }
+  if (dc.exclude_part > 0) {
+    // A part the part separation excluded (direct_parts.cpp): its pixels leave the fit.
+    for (Eigen::Index k = 0; k < n; ++k) {
+      if (L->part[static_cast<std::size_t>(k)] == dc.exclude_part) L->w(k) = 0.0f;
+    }
+  }
+  if (add_bend || dc.exclude_part > 0) {
+    // The bend joins the photometric parameters: one weighted solve with the weights the
+    // photometric fit ended on gives theta, the residual and the cost with it.
+    MatXf Zb(n, L->p + 1);
+    const VecXf swb = L->w.cwiseSqrt();
+    Zb.leftCols(L->p) = swb.asDiagonal() * L->M.rightCols(L->p);
+    Zb.col(L->p) = swb.cwiseProduct(L->f);
+    const MatX Hb = gram(Zb);
+    MatX Cb = Hb.topLeftCorner(L->p, L->p);
+    Cb.diagonal().array() += 1e-9 * std::max(1.0, Cb.diagonal().maxCoeff());
+    L->theta = Cb.ldlt().solve(Hb.col(L->p).head(L->p));
+    L->r = L->M.rightCols(L->p) * L->theta.cast<float>() - L->f;
+    L->cost = cost_of(*L, loss, L->scale, dc);
+  }
+  for (std::size_t j = 0; j <= kParts; ++j) {
+    L->part_lever_c[j] = q_count[j] > 0
+                             ? Eigen::Vector3d(x.C_L_c * (q_sum[j] / q_count[j] - ctx.pivot.p_L))
+                             : Eigen::Vector3d::Zero();
+  }
+  normal_equations(L);
+}
+
+// Normal equations with the photometric parameters marginalised (Schur complement), all from
+// one symmetric product of sqrt(w) [J P r].
+void normal_equations(Linearisation* L) {
+  const auto n = L->r.size();
   const int p = L->p;
   MatXf Z(n, kDof + p + 1);
   const VecXf sw = L->w.cwiseSqrt();

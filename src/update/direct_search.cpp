@@ -308,8 +308,44 @@ UpdateResult direct_search(const Context& ctx, const std::vector<PoseRenderer*>&
     final_level = li;
     final_frame = frame;
   }
-  const Linearisation& L = final_lin;
+  Linearisation& L = final_lin;
+  if (dc.part_separation) {
+    // Fault detection and exclusion over the airframe's parts (direct_parts.cpp), with R's
+    // scale: k sigma_r^2 as below.
+    const double dof0 = std::max(1.0, L.wsum - kDof - L.p);
+    const double sr0 = std::max(std::sqrt(L.wrr / dof0), dc.min_residual_sigma);
+    const PartSeparation ps =
+        separate_parts(&L, correlation_area(gn.blur_sigma_px.back()) * sr0 * sr0, dc);
+    r.parts_tested = ps.tested;
+    r.part_statistic = ps.tested > 0 ? ps.statistic : std::numeric_limits<double>::quiet_NaN();
+    // In the search again after an exclusion, any part that disagrees fails the update.
+    if (ps.disagree || (dc.exclude_part > 0 && ps.excluded >= 0)) {
+      std::string why = "the airframe's parts disagree: the fit without part " +
+                        std::to_string(ps.worst) + " separates by chi2 " +
+                        std::to_string(ps.statistic) + " (> the chi2(6) quantile of " +
+                        "part_false_alarm), and the others still disagree without it";
+      return failure(std::move(r), UpdateStatus::kPartsDisagree, std::move(why));
+    }
+    if (ps.excluded >= 0) {
+      // The measurement is the fit without it, searched again from the sub-fit's pose (one
+      // Gauss-Newton step from the full fit's) with its pixels left out; there the other
+      // parts are tested again, and one that still disagrees fails the update.
+      Vec6 step = L.A.ldlt().solve(-L.g);
+      if (!step.allFinite()) step.setZero();
+      const RelativePose start = ctx.pivot.plus(x, step);
+      UpdateConfig cfg = ctx.cfg;
+      cfg.direct.exclude_part = ps.excluded + 1;
+      const Context again{cfg,   start,          ctx.pivot, ctx.P,
+                          ctx.L, ctx.frame_gray, ctx.t_s,   ctx.direct_maps};
+      UpdateResult r2 = direct_search(again, levels, std::move(r));  // its timings add up
+      r2.excluded_part = ps.excluded;
+      r2.parts_tested = std::max(r2.parts_tested, ps.tested);
+      r2.part_statistic = ps.statistic;
+      return r2;
+    }
+  }
   r.final_score = L.cost;
+  if (L.bend) r.wing_bend_m = L.theta(L.p - 1);
   r.correlation = correlation(L.model, final_frame(final_roi.rect));
   double inl = 0.0, all = 0.0;
   r.downweighted = cv::Mat::zeros(levels[final_level]->tile_size(), CV_8U);

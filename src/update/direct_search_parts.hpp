@@ -3,12 +3,16 @@
 //   direct_linearisation.cpp  one render's linearisation: the photometric fit, robust weights,
 //                             the pose Jacobian and the normal equations
 //   direct_roi.cpp            the compared region (ROI) of a level and the model's image motion
+//   direct_parts.cpp          the part separation of the final fit (fault detection and
+//                             exclusion over the airframe's parts)
 //   direct_search.cpp         the search over the levels, R and the final checks
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
 #include "search.hpp"
+#include <array>
+#include <cstdint>
 #include <vector>
 
 namespace prenav::update::detail {
@@ -37,16 +41,32 @@ struct Roi {
 
 using MatXf = Eigen::MatrixXf;
 
+// The airframe's parts of the part separation (DirectConfig::part_separation), by the
+// lead-frame point a pixel sees: kNoPart for a pixel without pose information (no surface
+// within the blur's reach, or no model gradient).
+constexpr std::uint8_t kNoPart = 0;
+constexpr int kParts = 4;  // 1 fore fuselage, 2 aft fuselage and fin, 3 left, 4 right
+inline std::uint8_t part_of(const Eigen::Vector3f& q_L, float pivot_x_L, float root_m) {
+  if (q_L.y() < -root_m) return 3;
+  if (q_L.y() > root_m) return 4;
+  return q_L.x() > pivot_x_L ? 1 : 2;
+}
+
 // Everything one pose's render gives the search (one linearisation), over the ROI's pixels.
 struct Linearisation {
-  int p = 0;             // photometric parameters
-  MatXf M;               // n x (6 + p): the pose Jacobian (pivot coordinates), the basis
-  VecXf f;               // the blurred frame
-  VecX theta;            // the fitted photometric parameters
-  VecXf r;               // residual m - f
-  VecXf w;               // robust weights (times the pixels' multiplicity)
-  VecXf valid;           // multiplicity, or 0 near an articulated part
-  VecXf gx, gy;          // model gradient (levels per pixel)
+  int p = 0;          // photometric parameters (with the wing's bend, last, when fitted)
+  bool bend = false;  // the last of them is the wing's bend (DirectConfig::wing_bend)
+  MatXf M;            // n x (6 + p): the pose Jacobian (pivot coordinates), the basis
+  VecXf f;            // the blurred frame
+  VecX theta;         // the fitted photometric parameters
+  VecXf r;            // residual m - f
+  VecXf w;            // robust weights (times the pixels' multiplicity)
+  VecXf valid;        // multiplicity, or 0 near an articulated part
+  VecXf gx, gy;       // model gradient (levels per pixel)
+  std::vector<std::uint8_t> part;  // per pixel, part_of() or kNoPart
+  // Per part (index part_of()), C_L_c (centroid - pivot): the lever of a rotation of the part
+  // about its own centroid, camera axes (m).
+  std::array<Eigen::Vector3d, kParts + 1> part_lever_c{};
   cv::Mat model;         // the fitted model over the rect (CV_32F)
   cv::Mat coverage;      // the model's coverage in rect (CV_8U, 255 covered)
   double scale = 1.0;    // the robust scale used (levels)
@@ -88,5 +108,26 @@ void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativeP
                const GeometryTile& gt, const Coverage& coverage, const cv::Mat& frame_blur,
                const Roi& roi, double sigma, Loss loss, double fixed_scale, const VecXf* w0,
                Linearisation* L);
+/// L's normal equations (A, g, CinvBt, wrr, wsum) from its M, r and w: after linearise(), and
+/// again when weights change (a part excluded).
+void normal_equations(Linearisation* L);
+/// Z^T Z of a tall, narrow float matrix, as doubles (cache-blocked).
+MatX gram(const MatXf& Z);
+
+// ---- the part separation (direct_parts.cpp) -----------------------------------------------
+
+struct PartSeparation {
+  int tested = 0;                  // parts with enough pixels whose sub-fit constrains every axis
+  double statistic = 0;            // the largest delta^T C^-1 delta among them (chi2, 6 dof)
+  int worst = -1;                  // its part (0-based: part_of() - 1)
+  int excluded = -1;               // the part the measurement leaves out (0-based), -1 none
+  bool disagree = false;           // a part disagrees and excluding one does not resolve it
+  std::array<double, kParts> q{};  // each part's statistic (NaN: not tested)
+};
+/// The chi2(6) quantile at 1 - p.
+double chi2_6_quantile(double p);
+/// Test L's parts (k_sigma2 = k sigma_r^2, R's scale); on exclusion, L's weights of that part
+/// are zeroed and its normal equations rebuilt.
+PartSeparation separate_parts(Linearisation* L, double k_sigma2, const DirectConfig& dc);
 
 }  // namespace prenav::update::detail

@@ -22,6 +22,12 @@ cv::Size BatchPoseRenderer::tile_size() const {
   return {c.width, c.height};
 }
 
+std::optional<geo::Vec3> BatchPoseRenderer::model_wing_span_L_m() const {
+  const Eigen::Vector3f s = renderer_.model_wing_span_L_m();
+  if (!(s.y() > s.x())) return std::nullopt;
+  return s.cast<double>();
+}
+
 std::optional<geo::Vec3> BatchPoseRenderer::model_rotation_pivot_L_m() const {
   return renderer_.model_rotation_pivot_L_m().cast<double>();
 }

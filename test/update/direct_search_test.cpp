@@ -290,6 +290,12 @@ TEST_P(DirectAt, AShortFinalStepIsTakenWithoutTheRenderThatWouldConfirmIt) {
     f.convertTo(frame, CV_8U);  // saturates
   }
   UpdateConfig confirm = direct_config(), shortcut = direct_config();
+  // Without the wing's bend parameter: on this fixture at contact it changes the path of
+  // the iterations so that none of the six draws ends on a step short enough (25 renders
+  // both ways); what the shortcut saves with the bend on is measured on realistic frames
+  // (README, "Fewer renders per update").
+  confirm.direct.wing_bend = false;
+  shortcut.direct.wing_bend = false;
   confirm.direct.final_step_sigma = 0.0;
   ASSERT_GT(shortcut.direct.final_step_sigma, 0.0);
   ImageUpdater with_confirm(confirm, rig().pyramid->levels());

@@ -32,6 +32,8 @@ enum class FrameOutcome : std::uint8_t {
   kDroppedBusy,      // refused by the frame policy: the worker was busy (FramePolicy)
   kTooOld,           // captured before the oldest instant the navigator can return to
   kTooLate,          // measured, but its capture time left the history before the result came
+  kPartsDisagree,    // the airframe's parts gave fits that disagree (the image update's
+                     // part separation) and excluding one did not resolve it
 };
 
 inline constexpr io::EnumName<FrameOutcome> kFrameOutcomeNames[] = {
@@ -53,6 +55,7 @@ inline constexpr io::EnumName<FrameOutcome> kFrameOutcomeNames[] = {
     {FrameOutcome::kDroppedBusy, "dropped_busy"},
     {FrameOutcome::kTooOld, "too_old"},
     {FrameOutcome::kTooLate, "too_late"},
+    {FrameOutcome::kPartsDisagree, "parts_disagree"},
 };
 
 inline const char* outcome_name(FrameOutcome o) { return io::name_of(kFrameOutcomeNames, o); }
@@ -66,7 +69,8 @@ FrameOutcome outcome_of(update::UpdateStatus status);
 enum class OutcomeClass : std::uint8_t {
   kNone,          // no frame: kNone, kPending
   kAccepted,      // kAccepted
-  kGated,         // refused by an integrity check: kGated, kOccluded, kRepeatedFrame
+  kGated,         // refused by an integrity check: kGated, kOccluded, kRepeatedFrame,
+                  // kPartsDisagree
   kNoTarget,      // the frame shows no tanker: kNoTarget, kAllTilesEmpty, kInvalidFrame
   kSearchFailed,  // the search gave no measurement, or it could not be applied in time
   kDropout,       // nothing delivered: kDropout

@@ -135,6 +135,8 @@ class BatchRenderer {
   const RendererConfig& config() const;
   /// The mesh's rotation pivot (render::Mesh::rotation_pivot_L_m), for the image search.
   const Eigen::Vector3f& model_rotation_pivot_L_m() const;
+  /// The mesh's wing span (render::wing_span_L_m), for the image search's wing-bend parameter.
+  const Eigen::Vector3f& model_wing_span_L_m() const;
   const EglContext& context() const;
 
  private:

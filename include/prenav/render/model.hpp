@@ -109,6 +109,9 @@ void assign_temperature_groups(Mesh& mesh);
 /// name or material says wing, nacelle, pylon, inlet, exhaust or engine (what the wing
 /// carries); 0 elsewhere.
 std::vector<float> wing_span_weights(const Mesh& mesh);
+/// The wing's span as wing_span_weights() sees it: [root (2 m), tip (the largest |y_L| of a
+/// wing vertex), the x_L of the wing's aftmost vertex]; tip 0 when the mesh has no wing.
+Eigen::Vector3f wing_span_L_m(const Mesh& mesh);
 /// Bend the wings up by tip_deflection_m at the tips along wing_span_weights (z_L down).
 void bend_wings(Mesh& mesh, double tip_deflection_m);
 

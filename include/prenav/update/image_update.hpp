@@ -73,6 +73,8 @@ enum class UpdateStatus {
   kCovarianceNotPd,  // the prior covariance has no Cholesky factor
   kUnobservable,     // the final information matrix is singular: no finite R
   kOccluded,         // the best render leaves a compact part of the frame unexplained
+  kPartsDisagree,    // the airframe's parts give fits that disagree, and excluding one does
+                     // not resolve it (DirectConfig::part_separation)
 };
 inline constexpr io::EnumName<UpdateStatus> kUpdateStatusNames[] = {
     {UpdateStatus::kOk, "ok"},
@@ -83,7 +85,8 @@ inline constexpr io::EnumName<UpdateStatus> kUpdateStatusNames[] = {
     {UpdateStatus::kIterationCap, "iteration_cap"},
     {UpdateStatus::kCovarianceNotPd, "covariance_not_pd"},
     {UpdateStatus::kUnobservable, "unobservable"},
-    {UpdateStatus::kOccluded, "occluded"}};
+    {UpdateStatus::kOccluded, "occluded"},
+    {UpdateStatus::kPartsDisagree, "parts_disagree"}};
 const char* status_name(UpdateStatus status);
 
 struct ThesisSearchConfig {
@@ -193,6 +196,43 @@ struct DirectConfig {
   // linearisation in most updates. 0: every step is rendered and compared.
   double final_step_sigma = 0.5;
   bool consider = true;  // fill RelativePoseMeasurement::B (filter.consider)
+  // The wing's bend as a parameter of the fit (issue 20 s.2): the tips' deflection beyond the
+  // model's, along the bend profile of render::wing_span_weights (0 at the root, quadratic to
+  // the tip), fitted with the photometric parameters and marginalised out of the pose (the
+  // Schur complement), instead of a pose bias inflated for every run. Its Jacobian is the
+  // translation's along the bend: a surface point q of the wing moves by
+  // -((|y_L| - root) / (tip - root))^2 z_L per metre (up), for q with |y_L| beyond the root and
+  // x_L forward of the wing's aftmost vertex (the tailplane lies aft of it). Needs the
+  // renderer's wing span (PoseRenderer::model_wing_span_L_m); without it, not fitted.
+  bool wing_bend = true;
+  // Fault detection and exclusion over the airframe's parts (issue 20 s.2; direct_parts.cpp):
+  // the final fit is solved again without each part of the airframe - the pixels whose
+  // lead-frame surface point lies on the left of it (y_L < -part_root_m: the left wing and
+  // tailplane), on its right, or between, forward or aft of the rotation pivot (the fore
+  // fuselage; the aft fuselage and the fin) - and each such sub-fit is compared with the full
+  // one (solution separation): delta^T C^-1 delta against the chi2(6) quantile of
+  // part_false_alarm, C the covariance of the separation under no fault: the image noise
+  // (k sigma_r^2 (A_sub^-1 - A^-1), nested least squares), each part's rigid placement error
+  // against the model (part_sigma_m per axis of translation, part_sigma_deg of rotation about
+  // the part's centroid) and a floor per axis (part_floor_m, part_floor_deg). When a part
+  // disagrees and the others agree without it, the search runs again without its pixels
+  // (the measurement leaves it out); otherwise the update fails as parts_disagree.
+  // Off by default, and the defaults are a tight budget (a model that matches its airframe's
+  // parts to centimetres): on the realistic frames of both truth generators the parts of the
+  // truth airframe sit farther from the model's than that, and the test excluded a part in
+  // 28-50 % of frames; a budget that covers them (0.1 m, 0.3 deg, floor 5 cm / 0.1 deg) no
+  // longer detected a wing displaced 1.2 m (README, "Image update").
+  bool part_separation = false;
+  double part_root_m = 2.0;        // the wings' roots: the fuselage's half width (m)
+  double part_sigma_m = 0.02;      // 1 sigma per axis of a part's placement error (m)
+  double part_sigma_deg = 0.05;    // ... and of its rotation about its centroid (deg)
+  double part_floor_m = 0.0;       // a floor of the separation's sigma per axis (m)
+  double part_floor_deg = 0.0;     // ... (deg)
+  double part_false_alarm = 1e-3;  // per part tested and frame
+  int min_part_px = 100;           // informative pixels (level pixels) a part needs to be tested
+  // Internal (not a configuration key): the part (1-4, part_of() in direct_search_parts.hpp)
+  // the search leaves out when it searches again after an exclusion; 0 none.
+  int exclude_part = 0;
 };
 
 inline constexpr io::EnumName<DirectConfig::Loss> kLossNames[] = {
@@ -284,6 +324,16 @@ struct UpdateResult {
   // the finest level's resolution; empty otherwise. Shown by viz/overlay.hpp, never read by
   // the estimator.
   cv::Mat downweighted;
+  // Direct search, part separation (DirectConfig::part_separation): the parts tested, the
+  // largest separation statistic among them (chi2 with 6 dof; NaN when none was tested), and
+  // the part excluded from the measurement (-1: none; 0 fore fuselage, 1 aft fuselage and fin,
+  // 2 left, 3 right).
+  int parts_tested = 0;
+  // Direct search with DirectConfig::wing_bend: the fitted tip deflection beyond the model's
+  // (m, up; NaN when not fitted).
+  double wing_bend_m = std::numeric_limits<double>::quiet_NaN();
+  double part_statistic = std::numeric_limits<double>::quiet_NaN();
+  int excluded_part = -1;
   bool ok() const { return status == UpdateStatus::kOk; }
 };
 

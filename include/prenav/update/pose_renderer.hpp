@@ -49,6 +49,9 @@ class PoseRenderer {
   /// The rotation pivot its model brings (render::Mesh::rotation_pivot_L_m), if it has one:
   /// ImageUpdater's default.
   virtual std::optional<geo::Vec3> model_rotation_pivot_L_m() const { return std::nullopt; }
+  /// The wing span its model brings (render::wing_span_L_m: root, tip, aftmost x), if it has
+  /// a wing: the direct search's wing-bend parameter (DirectConfig::wing_bend).
+  virtual std::optional<geo::Vec3> model_wing_span_L_m() const { return std::nullopt; }
 };
 
 /// render::BatchRenderer behind the PoseRenderer interface (no ownership).
@@ -63,6 +66,7 @@ class BatchPoseRenderer : public PoseRenderer {
   bool has_geometry() const override;
   GeometryTile render_geometry(const geo::RelativePose& pose) override;
   std::optional<geo::Vec3> model_rotation_pivot_L_m() const override;
+  std::optional<geo::Vec3> model_wing_span_L_m() const override;
 
  private:
   render::BatchRenderer& renderer_;
