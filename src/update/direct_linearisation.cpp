@@ -379,23 +379,36 @@ void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativeP
     L->bend = true;
   }
   if (dc.exclude_part > 0) {
-    // A part the part separation excluded (direct_parts.cpp): its pixels leave the fit.
+    // A part the part separation excluded (direct_parts.cpp): its pixels leave the fit and
+    // its cost.
     for (Eigen::Index k = 0; k < n; ++k) {
-      if (L->part[static_cast<std::size_t>(k)] == dc.exclude_part) L->w(k) = 0.0f;
+      if (L->part[static_cast<std::size_t>(k)] == dc.exclude_part) {
+        L->w(k) = 0.0f;
+        L->valid(k) = 0.0f;
+      }
     }
   }
   if (add_bend || dc.exclude_part > 0) {
-    // The bend joins the photometric parameters: one weighted solve with the weights the
-    // photometric fit ended on gives theta, the residual and the cost with it.
-    MatXf Zb(n, L->p + 1);
-    const VecXf swb = L->w.cwiseSqrt();
-    Zb.leftCols(L->p) = swb.asDiagonal() * L->M.rightCols(L->p);
-    Zb.col(L->p) = swb.cwiseProduct(L->f);
-    const MatX Hb = gram(Zb);
-    MatX Cb = Hb.topLeftCorner(L->p, L->p);
-    Cb.diagonal().array() += 1e-9 * std::max(1.0, Cb.diagonal().maxCoeff());
-    L->theta = Cb.ldlt().solve(Hb.col(L->p).head(L->p));
-    L->r = L->M.rightCols(L->p) * L->theta.cast<float>() - L->f;
+    // The bend joins the photometric parameters: theta, the residual, the robust weights and
+    // the cost again with it (two passes of the reweighting from the weights the photometric
+    // fit ended on, so the weights are those of the whole model's residuals).
+    const int passes = loss == Loss::kLeastSquares ? 1 : 2;
+    for (int pass = 0; pass < passes; ++pass) {
+      MatXf Zb(n, L->p + 1);
+      const VecXf swb = L->w.cwiseSqrt();
+      Zb.leftCols(L->p) = swb.asDiagonal() * L->M.rightCols(L->p);
+      Zb.col(L->p) = swb.cwiseProduct(L->f);
+      const MatX Hb = gram(Zb);
+      MatX Cb = Hb.topLeftCorner(L->p, L->p);
+      Cb.diagonal().array() += 1e-9 * std::max(1.0, Cb.diagonal().maxCoeff());
+      L->theta = Cb.ldlt().solve(Hb.col(L->p).head(L->p));
+      L->r = L->M.rightCols(L->p) * L->theta.cast<float>() - L->f;
+      if (pass + 1 < passes) {
+        for (Eigen::Index k = 0; k < n; ++k) {
+          L->w(k) = L->valid(k) * static_cast<float>(loss_weight(loss, L->r(k) / L->scale, dc));
+        }
+      }
+    }
     L->cost = cost_of(*L, loss, L->scale, dc);
   }
   for (std::size_t j = 0; j <= kParts; ++j) {

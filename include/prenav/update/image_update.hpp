@@ -199,7 +199,8 @@ struct DirectConfig {
   // The wing's bend as a parameter of the fit (issue 20 s.2): the tips' deflection beyond the
   // model's, along the bend profile of render::wing_span_weights (0 at the root, quadratic to
   // the tip), fitted with the photometric parameters and marginalised out of the pose (the
-  // Schur complement), instead of a pose bias inflated for every run. Its Jacobian is the
+  // Schur complement; the robust weights then recomputed from the whole model's residuals),
+  // instead of a pose bias inflated for every run. Its Jacobian is the
   // translation's along the bend: a surface point q of the wing moves by
   // -((|y_L| - root) / (tip - root))^2 z_L per metre (up), for q with |y_L| beyond the root and
   // x_L forward of the wing's aftmost vertex (the tailplane lies aft of it). Needs the
