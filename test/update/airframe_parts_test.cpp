@@ -97,7 +97,7 @@ TEST_P(PartsAt, TheWingsBendIsFittedNotTakenForAPoseError) {
   // The bend found with its sign and at least half its size, not more than half again: the
   // column is the image's linear response, and 0.3 m at the tip moves its edge by about
   // 3 px at pre-contact (f 343 px, 30 m), beyond the linear reach of a 1 px blur, so the fit
-  // under-reads it there (0.20 m measured; the pose is what must stay right, below).
+  // under-reads it there (0.22 m measured; the pose is what must stay right, below).
   EXPECT_GT(on.wing_bend_m, 0.15);
   EXPECT_LT(on.wing_bend_m, 0.45);
   std::printf("bend: fitted %.3f m on the bent frame, %.4f m on the clean one\n", on.wing_bend_m,
