@@ -220,9 +220,9 @@ struct DirectConfig {
   // (the measurement leaves it out); otherwise the update fails as parts_disagree.
   // Off by default, and the defaults are a tight budget (a model that matches its airframe's
   // parts to centimetres): on the realistic frames of both truth generators the parts of the
-  // truth airframe sit farther from the model's than that, and the test excluded a part in
-  // 28-50 % of frames; a budget that covers them (0.1 m, 0.3 deg, floor 5 cm / 0.1 deg) no
-  // longer detected a wing displaced 1.2 m (README, "Image update").
+  // truth airframe sit farther from the model's than that: with a looser one (0.1 m, 0.3 deg)
+  // the test excluded a part in 26-48 % of frames; a budget that covers them (with a floor of
+  // 5 cm / 0.1 deg) no longer detected a wing displaced 1.2 m (README, "Image update").
   bool part_separation = false;
   double part_root_m = 2.0;        // the wings' roots: the fuselage's half width (m)
   double part_sigma_m = 0.02;      // 1 sigma per axis of a part's placement error (m)
