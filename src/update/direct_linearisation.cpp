@@ -154,23 +154,37 @@ double cost_of(const Linearisation& L, Loss loss, double scale, const DirectConf
 
 namespace {
 
+// theta and the residual: the weighted least-squares solve of the photometric parameters (the
+// last L->p columns of M) at L's weights.
+void solve_photometric(Linearisation* L) {
+  const auto n = static_cast<Eigen::Index>(L->f.size());
+  const int p = L->p;
+  MatXf Z(n, p + 1);
+  const VecXf sw = L->w.cwiseSqrt();
+  Z.leftCols(p) = sw.asDiagonal() * L->M.rightCols(p);
+  Z.col(p) = sw.cwiseProduct(L->f);
+  const MatX H = gram(Z);
+  MatX C = H.topLeftCorner(p, p);
+  C.diagonal().array() += 1e-9 * std::max(1.0, C.diagonal().maxCoeff());
+  L->theta = C.ldlt().solve(H.col(p).head(p));
+  L->r = L->M.rightCols(p) * L->theta.cast<float>() - L->f;
+}
+
+// The robust weights of L's residuals at its scale (times the pixels' validity).
+void reweight(Linearisation* L, Loss loss, const DirectConfig& dc) {
+  for (Eigen::Index i = 0; i < L->r.size(); ++i) {
+    L->w(i) = L->valid(i) * static_cast<float>(loss_weight(loss, L->r(i) / L->scale, dc));
+  }
+}
+
 // The photometric fit at fixed geometry, `passes` of IRLS from the weights in L->w: theta,
 // the model over the rect, r, gradient, scale, weights.
 void fit_photometric(Linearisation* L, const Roi& roi, const std::vector<cv::Mat>& basis, Loss loss,
                      double fixed_scale, int passes, const DirectConfig& dc) {
-  const auto n = static_cast<Eigen::Index>(L->f.size());
   const int p = L->p;
-  MatXf Z(n, p + 1);
   cv::Mat gx, gy;
   for (int pass = 0; pass < passes; ++pass) {
-    const VecXf sw = L->w.cwiseSqrt();
-    Z.leftCols(p) = sw.asDiagonal() * L->M.rightCols(p);
-    Z.col(p) = sw.cwiseProduct(L->f);
-    const MatX H = gram(Z);
-    MatX C = H.topLeftCorner(p, p);
-    C.diagonal().array() += 1e-9 * std::max(1.0, C.diagonal().maxCoeff());
-    L->theta = C.ldlt().solve(H.col(p).head(p));
-    L->r = L->M.rightCols(p) * L->theta.cast<float>() - L->f;
+    solve_photometric(L);
     // The model over the rect and its gradient (Scharr, levels per pixel).
     L->model = cv::Mat::zeros(roi.rect.size(), CV_32F);
     for (int k = 0; k < p; ++k)
@@ -180,9 +194,7 @@ void fit_photometric(Linearisation* L, const Roi& roi, const std::vector<cv::Mat
     gather(gx, roi, L->gx.data());
     gather(gy, roi, L->gy.data());
     L->scale = fixed_scale > 0.0 ? fixed_scale : scale_of(*L, dc);
-    for (Eigen::Index i = 0; i < n; ++i) {
-      L->w(i) = L->valid(i) * static_cast<float>(loss_weight(loss, L->r(i) / L->scale, dc));
-    }
+    reweight(L, loss, dc);
   }
   L->cost = cost_of(*L, loss, L->scale, dc);
 }
@@ -392,22 +404,10 @@ void linearise(const Context& ctx, const PoseRenderer& renderer, const RelativeP
     // The bend joins the photometric parameters: theta, the residual, the robust weights and
     // the cost again with it (two passes of the reweighting from the weights the photometric
     // fit ended on, so the weights are those of the whole model's residuals).
-    const int passes = loss == Loss::kLeastSquares ? 1 : 2;
-    for (int pass = 0; pass < passes; ++pass) {
-      MatXf Zb(n, L->p + 1);
-      const VecXf swb = L->w.cwiseSqrt();
-      Zb.leftCols(L->p) = swb.asDiagonal() * L->M.rightCols(L->p);
-      Zb.col(L->p) = swb.cwiseProduct(L->f);
-      const MatX Hb = gram(Zb);
-      MatX Cb = Hb.topLeftCorner(L->p, L->p);
-      Cb.diagonal().array() += 1e-9 * std::max(1.0, Cb.diagonal().maxCoeff());
-      L->theta = Cb.ldlt().solve(Hb.col(L->p).head(L->p));
-      L->r = L->M.rightCols(L->p) * L->theta.cast<float>() - L->f;
-      if (pass + 1 < passes) {
-        for (Eigen::Index k = 0; k < n; ++k) {
-          L->w(k) = L->valid(k) * static_cast<float>(loss_weight(loss, L->r(k) / L->scale, dc));
-        }
-      }
+    solve_photometric(L);
+    if (loss != Loss::kLeastSquares) {
+      reweight(L, loss, dc);
+      solve_photometric(L);
     }
     L->cost = cost_of(*L, loss, L->scale, dc);
   }
